@@ -1,0 +1,33 @@
+# Enter the project's ROS 2 environment in a bash shell:
+#     source ros2_ws/env.sh
+# (after `make setup`). On a regular ROS 2 Jazzy install, use instead:
+#     source /opt/ros/jazzy/setup.bash && source ros2_ws/install/setup.bash
+_sus_ws="$(cd "$(dirname "${BASH_SOURCE[0]:-$0}")" && pwd)"
+_sus_root="$(dirname "$_sus_ws")"
+_sus_venv="${SUSPENSION_VENV:-$_sus_root/.venv}"
+if [ ! -f "$_sus_venv/bin/activate" ] || [ ! -f "$_sus_ws/install/setup.bash" ]; then
+  echo "ros2_ws/env.sh: the environment is not set up yet; run 'make setup' first" >&2
+  return 1 2>/dev/null || exit 1
+fi
+# shellcheck disable=SC1091
+source "$_sus_venv/bin/activate"
+export AMENT_PREFIX_PATH="$_sus_venv${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
+export CMAKE_PREFIX_PATH="$_sus_venv${CMAKE_PREFIX_PATH:+:$CMAKE_PREFIX_PATH}"
+# The wheels' shared libraries. ros-wheels-bootstrapper would otherwise re-execute
+# every Python process once to add them; setting them here saves that restart.
+_sus_ld="$_sus_venv/lib"
+for _d in "$_sus_venv"/lib/python3.11/site-packages/ros_*.libs; do
+  [ -d "$_d" ] && _sus_ld="$_sus_ld:$_d"
+done
+export LD_LIBRARY_PATH="$_sus_ld${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
+export _ROS_WHEELS_BOOTSTRAP_COMPLETE=1
+export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
+# shellcheck disable=SC1091
+source "$_sus_ws/install/setup.bash"
+export SUSPENSION_ROOT="$_sus_root"
+# `ros2 run` stand-in for this PyPI install (no ros2cli on PyPI). Appended to PATH, so a
+# real ros2cli always comes first; the stand-in itself also defers to a real one.
+if ! command -v ros2 >/dev/null 2>&1; then
+  export PATH="$PATH:$_sus_root/tools/ros2cli"
+fi
+unset _sus_ws _sus_root _sus_venv _sus_ld _d
