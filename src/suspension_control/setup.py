@@ -25,7 +25,7 @@ setup(
             "synthesize = suspension_control.cli.synthesize:main",
             "criterion = suspension_control.cli.criterion:main",
             "demo = suspension_control.cli.demo:main",
-            "echo_probe = suspension_control.nodes.echo_probe:main",
+            "responder = suspension_control.nodes.responder:main",
         ],
     },
 )

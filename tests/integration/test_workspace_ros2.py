@@ -1,0 +1,121 @@
+"""Issue 2: the workspace, the `ros2 run` stand-in and the custom messages over Fast DDS.
+
+A real node started through `ros2 run` (a subprocess) and a node in this process exchange
+suspension_msgs over DDS, in this test session's own ROS domain.
+"""
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import time
+
+import pytest
+
+pytestmark = pytest.mark.ros
+
+
+def _ros2(*argv: str) -> subprocess.CompletedProcess:
+    return subprocess.run(["ros2", *argv], capture_output=True, text=True, timeout=60)
+
+
+def test_ros2_run_resolves_package_executables() -> None:
+    out = _ros2("pkg", "executables", "quarter_car_sim")
+    assert out.returncode == 0, out.stderr
+    assert "quarter_car_sim plant_node" in out.stdout.splitlines()
+    prefix = _ros2("pkg", "prefix", "suspension_control").stdout.strip()
+    assert os.path.isfile(os.path.join(prefix, "lib", "suspension_control", "responder"))
+
+
+def test_ros2_run_rejects_unknown_package() -> None:
+    out = _ros2("run", "no_such_package", "node")
+    assert out.returncode != 0
+    assert "Package 'no_such_package' not found" in out.stderr
+
+
+def test_ros2_run_rejects_unknown_executable() -> None:
+    out = _ros2("run", "suspension_control", "no_such_exe")
+    assert out.returncode != 0
+    assert "No executable 'no_such_exe' found in package 'suspension_control'" in out.stderr
+    assert "responder" in out.stderr  # lists what the package does have
+
+
+def test_ros2_other_verbs_say_they_are_unavailable() -> None:
+    out = _ros2("topic", "list")
+    assert out.returncode != 0
+    assert "not available in this install" in out.stderr and "recorder" in out.stderr
+
+
+def test_ros2_run_passes_arguments_through(tmp_path) -> None:
+    # --ros-args reach the node: an invalid parameter value is refused by the node itself.
+    params = tmp_path / "bad.yaml"
+    params.write_text("responder:\n  ros__parameters:\n    damping_n_s_m: -5.0\n")
+    out = subprocess.run(["ros2", "run", "suspension_control", "responder", "--ros-args",
+                          "--params-file", str(params)], capture_output=True, text=True, timeout=60)
+    assert out.returncode != 0
+    assert "damping_n_s_m" in out.stdout + out.stderr
+
+
+def test_custom_messages_round_trip_between_processes(rclpy_context, start_process, tmp_path) -> None:
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    from suspension_msgs.msg import ForceCommand, PlantMeasurement
+
+    params = tmp_path / "responder.yaml"
+    params.write_text("responder:\n  ros__parameters:\n    damping_n_s_m: 1500.0\n")
+    proc = start_process(["ros2", "run", "suspension_control", "responder",
+                          "--ros-args", "--params-file", str(params)], name="responder")
+
+    qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=100)
+    node = rclpy.create_node("probe", context=rclpy_context)
+    executor = SingleThreadedExecutor(context=rclpy_context)
+    executor.add_node(node)
+    received: list[ForceCommand] = []
+    node.create_subscription(ForceCommand, "/suspension/force_command", received.append, qos)
+    pub = node.create_publisher(PlantMeasurement, "/suspension/measurement", qos)
+
+    deadline = time.monotonic() + 30.0
+    while (pub.get_subscription_count() < 1 or node.count_publishers("/suspension/force_command") < 1):
+        assert proc.proc.poll() is None, proc.output()
+        assert time.monotonic() < deadline, "responder never appeared on the graph:\n" + proc.output()
+        executor.spin_once(timeout_sec=0.05)
+
+    sent = []
+    for k in range(50):
+        msg = PlantMeasurement()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k * 1_000_000, 1_000_000_000)
+        msg.sequence = k
+        msg.deflection_m = -0.001 * k
+        msg.deflection_rate_m_s = 0.01 * (k - 25)
+        msg.tire_force_n = 3457.0
+        msg.wheel_in_contact = True
+        sent.append(msg)
+        pub.publish(msg)
+        executor.spin_once(timeout_sec=0.001)
+    deadline = time.monotonic() + 20.0
+    while len(received) < len(sent) and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
+
+    assert [c.measurement_sequence for c in received] == list(range(50))
+    for cmd, msg in zip(received, sent):
+        assert cmd.header.stamp == msg.header.stamp
+        assert cmd.force_n == pytest.approx(-1500.0 * msg.deflection_rate_m_s, abs=1e-9)
+        assert math.isnan(cmd.rho) and not cmd.failsafe
+
+    node.destroy_node()
+    executor.shutdown()
+    # Ctrl-C: the node exits cleanly, with no traceback.
+    assert proc.stop(signal.SIGINT) == 0, proc.output()
+    assert "Traceback" not in proc.output()
+    assert "answered 50 measurements" in proc.output()
+
+
+def test_node_exits_cleanly_on_sigterm(start_process) -> None:
+    proc = start_process(["ros2", "run", "suspension_control", "responder"], name="responder")
+    time.sleep(2.0)
+    assert proc.proc.poll() is None, proc.output()
+    assert proc.stop(signal.SIGTERM) == 0, proc.output()
+    assert "Traceback" not in proc.output()
