@@ -1,0 +1,40 @@
+# The main job (`make demo`): the reference scenario on the MuJoCo multi-body plant for
+# each strategy, in lockstep, each run recorded to MCAP, then all runs analysed.
+# Paths are relative to the repository root. Command-line options of
+# `ros2 run suspension_control demo` override scenario, plant backend and pacing.
+demo:
+  output_dir: out/demo
+  scenario_file: config/scenarios/step_4cm.yaml
+  backend: mujoco                 # or two_dof
+  pacing: lockstep                # or realtime
+  plant:
+    package: quarter_car_sim
+    executable: plant_node
+    params_file: config/plant/plant_mujoco.yaml
+    wait_for_subscribers: 2       # controller and recorder
+  recorder:
+    package: suspension_control
+    executable: recorder
+    params_file: config/recording/recorder.yaml
+  # Node parameter names the demo sets on top of the params files.
+  parameter_names:
+    plant_scenario: scenario_file
+    plant_backend: backend
+    plant_pacing: pacing
+    plant_wait_for_subscribers: wait_for_subscribers
+    controller_pacing: mode
+    recorder_output: output_path
+  runs:
+    - label: passive
+      controller_params: config/controller/passive.yaml
+    - label: lti_comfort
+      controller_params: config/controller/lti_comfort.yaml
+    - label: lti_roadholding
+      controller_params: config/controller/lti_roadholding.yaml
+    - label: lpv
+      controller_params: config/controller/lpv.yaml
+  # Vertex-controller files the runs need: synthesized from these designs if missing.
+  controller_files:
+    config/controllers/lti_comfort.yaml: config/design/lti_comfort.yaml
+    config/controllers/lti_roadholding.yaml: config/design/lti_roadholding.yaml
+    config/controllers/lpv.yaml: config/design/lpv.yaml

@@ -1,0 +1,221 @@
+"""``ros2 run suspension_control demo``: the bump comparison end to end.
+
+For each strategy of the demo file (default ``config/demo/bump_comparison.yaml``): a real
+ROS graph of three processes started with ``ros2 run`` (plant, controller, recorder), in
+lockstep by default, recorded to MCAP; then ``analyze`` over all runs writes the report
+folder (comparison table and figures) and the KPI table is printed.
+
+Examples
+--------
+    ros2 run suspension_control demo
+    ros2 run suspension_control demo --scenario config/scenarios/pothole.yaml --plant two_dof
+    ros2 run suspension_control demo --pacing realtime --only passive,lpv
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import random
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from quarter_car_sim.vehicle import ConfigError, load_yaml_file
+from suspension_control.experiment import NodeSpec, RunError, RunSpec, run_closed_loop
+
+
+def repo_root() -> Path:
+    """The repository root: $SUSPENSION_ROOT (set by ros2_ws/env.sh) or the current folder."""
+    return Path(os.environ.get("SUSPENSION_ROOT", os.getcwd()))
+
+
+def _resolve(path: str | Path, root: Path) -> Path:
+    p = Path(path)
+    return p if p.is_absolute() else root / p
+
+
+def _require(mapping: Any, key: str, source: Path, where: str) -> Any:
+    if not isinstance(mapping, dict) or key not in mapping:
+        raise ConfigError(source, f"{where}.{key}", "missing")
+    return mapping[key]
+
+
+def load_demo_config(path: Path) -> dict[str, Any]:
+    data = load_yaml_file(path)
+    demo = _require(data, "demo", path, "")
+    for key in ("scenario_file", "plant", "recorder", "runs", "parameter_names"):
+        _require(demo, key, path, "demo")
+    if demo.get("backend", "mujoco") not in ("mujoco", "two_dof"):
+        raise ConfigError(path, "demo.backend", f"must be mujoco or two_dof, got {demo['backend']!r}")
+    if demo.get("pacing", "lockstep") not in ("lockstep", "realtime"):
+        raise ConfigError(path, "demo.pacing", f"must be lockstep or realtime, got {demo['pacing']!r}")
+    if not isinstance(demo["runs"], list) or not demo["runs"]:
+        raise ConfigError(path, "demo.runs", "must be a non-empty list")
+    for i, run in enumerate(demo["runs"]):
+        _require(run, "label", path, f"demo.runs[{i}]")
+        _require(run, "controller_params", path, f"demo.runs[{i}]")
+    return demo
+
+
+def ensure_controller_files(demo: dict[str, Any], root: Path) -> None:
+    """Synthesize any shipped vertex-controller file that is missing."""
+    for target, design in (demo.get("controller_files") or {}).items():
+        target_path = _resolve(target, root)
+        if target_path.exists():
+            continue
+        print(f"[demo] {target} is missing: synthesizing it from {design}", flush=True)
+        cmd = ["ros2", "run", "suspension_control", "synthesize", str(_resolve(design, root)),
+               "--output", str(target_path)]
+        if subprocess.run(cmd).returncode != 0:
+            raise RunError(f"synthesis of {target} from {design} failed")
+
+
+def build_run_specs(demo: dict[str, Any], root: Path, output_dir: Path,
+                    only: set[str] | None = None) -> list[RunSpec]:
+    """The RunSpecs of the demo file, with the demo's scenario, backend and pacing applied."""
+    names = demo["parameter_names"]
+    pacing = demo.get("pacing", "lockstep")
+    specs = []
+    for run in demo["runs"]:
+        label = run["label"]
+        if only and label not in only:
+            continue
+        bag = output_dir / "runs" / f"{label}.mcap"
+        plant_cfg = demo["plant"]
+        plant = NodeSpec(plant_cfg.get("package", "quarter_car_sim"), plant_cfg.get("executable", "plant_node"),
+                         str(_resolve(plant_cfg["params_file"], root)),
+                         {names["plant_scenario"]: str(_resolve(demo["scenario_file"], root)),
+                          names["plant_backend"]: demo.get("backend", "mujoco"),
+                          names["plant_pacing"]: pacing,
+                          names["plant_wait_for_subscribers"]: int(plant_cfg.get("wait_for_subscribers", 2))})
+        controller = NodeSpec("suspension_control", "controller_node",
+                              str(_resolve(run["controller_params"], root)),
+                              {names["controller_pacing"]: pacing})
+        rec_cfg = demo["recorder"]
+        recorder = NodeSpec(rec_cfg.get("package", "suspension_control"), rec_cfg.get("executable", "recorder"),
+                            str(_resolve(rec_cfg["params_file"], root)),
+                            {names["recorder_output"]: str(bag)})
+        specs.append(RunSpec(label, plant, controller, recorder, bag, output_dir / "logs"))
+    return specs
+
+
+class ClockProgress:
+    """Shows the simulation time of the running graph (subscribes to /clock)."""
+
+    def __init__(self, label: str, duration_s: float | None) -> None:
+        import rclpy
+        from rclpy.qos import qos_profile_sensor_data
+        from rosgraph_msgs.msg import Clock
+
+        self._rclpy = rclpy
+        self._context = rclpy.context.Context()
+        rclpy.init(context=self._context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+        self._node = rclpy.create_node("demo_progress", context=self._context)
+        self._executor = rclpy.executors.SingleThreadedExecutor(context=self._context)
+        self._executor.add_node(self._node)
+        self.sim_time_s = 0.0
+        self._label = label
+        self._duration_s = duration_s
+        self._last_print = 0.0
+        self._tty = sys.stdout.isatty()
+        self._node.create_subscription(Clock, "/clock", self._on_clock, qos_profile_sensor_data)
+
+    def _on_clock(self, msg: Any) -> None:
+        self.sim_time_s = msg.clock.sec + msg.clock.nanosec * 1e-9
+
+    def poll(self) -> None:
+        self._executor.spin_once(timeout_sec=0.0)
+        now = time.monotonic()
+        if now - self._last_print < (0.2 if self._tty else 2.0):
+            return
+        self._last_print = now
+        total = f" / {self._duration_s:.1f}" if self._duration_s else ""
+        line = f"  [{self._label}] simulated {self.sim_time_s:6.2f}{total} s"
+        print(("\r" + line) if self._tty else line, end="" if self._tty else "\n", flush=True)
+
+    def close(self) -> None:
+        if self._tty:
+            print()
+        self._node.destroy_node()
+        self._executor.shutdown()
+        self._rclpy.shutdown(context=self._context)
+
+
+def scenario_duration_s(path: Path) -> float | None:
+    """The scenario's duration if the file states one (for the progress display only)."""
+    try:
+        data = load_yaml_file(path)
+        scenario = data.get("scenario", data) if isinstance(data, dict) else {}
+        value = scenario.get("duration_s")
+        return float(value) if value is not None else None
+    except (ConfigError, AttributeError, TypeError, ValueError):
+        return None
+
+
+def main(args: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="ros2 run suspension_control demo", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--config", default="config/demo/bump_comparison.yaml", help="demo file")
+    parser.add_argument("--scenario", help="scenario YAML (default: the demo file's, the -4 cm step)")
+    parser.add_argument("--plant", choices=["mujoco", "two_dof"], help="plant backend")
+    parser.add_argument("--pacing", choices=["lockstep", "realtime"], help="plant and controller pacing")
+    parser.add_argument("--only", help="comma-separated run labels to run (default: all)")
+    parser.add_argument("--output", help="output folder (default: the demo file's output_dir)")
+    parser.add_argument("--skip-runs", action="store_true", help="only analyse the bags already there")
+    ns = parser.parse_args(args)
+
+    root = repo_root()
+    try:
+        demo = load_demo_config(_resolve(ns.config, root))
+    except ConfigError as exc:
+        print(f"[demo] {exc}", file=sys.stderr)
+        return 2
+    if ns.scenario:
+        demo["scenario_file"] = ns.scenario
+    if ns.plant:
+        demo["backend"] = ns.plant
+    if ns.pacing:
+        demo["pacing"] = ns.pacing
+    output_dir = _resolve(ns.output or demo.get("output_dir", "out/demo"), root)
+    only = set(ns.only.split(",")) if ns.only else None
+    specs = build_run_specs(demo, root, output_dir, only)
+    if not specs:
+        print(f"[demo] no run matches --only {ns.only}", file=sys.stderr)
+        return 2
+    # Isolate the demo's graph from other ROS programs on this machine.
+    os.environ.setdefault("ROS_DOMAIN_ID", str(random.Random().randint(101, 200)))
+    print(f"[demo] scenario {demo['scenario_file']}, plant {demo.get('backend')}, pacing {demo.get('pacing')}, "
+          f"{len(specs)} run(s), ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}, output {output_dir}", flush=True)
+    t0 = time.monotonic()
+    try:
+        if not ns.skip_runs:
+            ensure_controller_files(demo, root)
+            duration = scenario_duration_s(_resolve(demo["scenario_file"], root))
+            for i, spec in enumerate(specs, 1):
+                print(f"[demo] run {i}/{len(specs)}: {spec.label}", flush=True)
+                progress = ClockProgress(spec.label, duration)
+                try:
+                    result = run_closed_loop(spec, on_poll=progress.poll)
+                finally:
+                    progress.close()
+                print(f"[demo] run {spec.label} done in {result.wall_time_s:.1f} s -> {result.bag_path}",
+                      flush=True)
+        print("[demo] analysing the runs", flush=True)
+        cmd = ["ros2", "run", "suspension_control", "analyze", *[str(s.bag_path) for s in specs],
+               "--labels", *[s.label for s in specs], "--output", str(output_dir / "report")]
+        if subprocess.run(cmd).returncode != 0:
+            raise RunError("the analysis failed (see above)")
+    except RunError as exc:
+        print(f"[demo] FAILED: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("\n[demo] interrupted", file=sys.stderr)
+        return 130
+    print(f"[demo] done in {time.monotonic() - t0:.1f} s; report: {output_dir / 'report'}", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

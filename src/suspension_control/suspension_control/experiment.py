@@ -1,0 +1,179 @@
+"""Closed-loop runs as real ROS graphs: plant, controller and recorder as separate processes.
+
+Each process is started with ``ros2 run`` (the real ros2cli where there is one, the
+project's stand-in otherwise), exactly as a user would start it by hand. A run ends when
+the plant reaches the scenario's duration; the controller is then stopped with Ctrl-C and
+the recorder stops by itself once the topics fall idle. Used by ``ros2 run
+suspension_control demo`` and by the closed-loop integration tests.
+
+This module starts and watches processes; it imports nothing from ROS (progress display
+is optional and lives in :mod:`suspension_control.cli.demo`).
+"""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Mapping, Sequence
+
+
+class RunError(RuntimeError):
+    """A process of a closed-loop run failed; the message includes the tail of its log."""
+
+
+def _param_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return str(value)
+
+
+@dataclass
+class NodeSpec:
+    """How to start one node: ``ros2 run <package> <executable> --ros-args ...``."""
+
+    package: str
+    executable: str
+    params_file: str | None = None
+    overrides: dict[str, Any] = field(default_factory=dict)
+    extra_args: list[str] = field(default_factory=list)
+
+    def argv(self) -> list[str]:
+        args = ["ros2", "run", self.package, self.executable, *self.extra_args, "--ros-args"]
+        if self.params_file:
+            args += ["--params-file", str(self.params_file)]
+        for name, value in self.overrides.items():
+            args += ["-p", f"{name}:={_param_value(value)}"]
+        return args
+
+
+@dataclass
+class RunSpec:
+    """One closed-loop run: a plant, a controller and a recorder."""
+
+    label: str
+    plant: NodeSpec
+    controller: NodeSpec
+    recorder: NodeSpec
+    bag_path: Path
+    log_dir: Path
+    timeout_s: float = 300.0
+    recorder_idle_timeout_s: float = 20.0
+
+
+@dataclass
+class RunResult:
+    label: str
+    bag_path: Path
+    wall_time_s: float
+    plant_output: str
+
+
+class _Proc:
+    def __init__(self, name: str, argv: list[str], log_path: Path, env: Mapping[str, str]) -> None:
+        self.name = name
+        self.argv = argv
+        self.log_path = log_path
+        self._log = open(log_path, "wb")
+        self.proc = subprocess.Popen(argv, stdout=self._log, stderr=subprocess.STDOUT,
+                                     stdin=subprocess.DEVNULL, env=dict(env), start_new_session=True)
+
+    def output(self) -> str:
+        if not self._log.closed:
+            self._log.flush()
+        return self.log_path.read_text(errors="replace")
+
+    def tail(self, lines: int = 25) -> str:
+        return "\n".join(self.output().splitlines()[-lines:])
+
+    def running(self) -> bool:
+        return self.proc.poll() is None
+
+    def stop(self, sig: int = signal.SIGINT, timeout_s: float = 10.0) -> int:
+        if self.running():
+            try:
+                os.killpg(self.proc.pid, sig)
+            except ProcessLookupError:
+                pass
+            try:
+                self.proc.wait(timeout=timeout_s)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.proc.pid, signal.SIGKILL)
+                self.proc.wait(timeout=5.0)
+        if not self._log.closed:
+            self._log.close()
+        return self.proc.returncode
+
+
+def run_closed_loop(spec: RunSpec, env: Mapping[str, str] | None = None,
+                    on_poll: Callable[[], None] | None = None) -> RunResult:
+    """Run one closed loop to the end of its scenario and return where its bag is.
+
+    Parameters
+    ----------
+    spec : RunSpec
+        The three nodes and where the bag and logs go.
+    env : mapping, optional
+        Environment of the processes (default: this process's).
+    on_poll : callable, optional
+        Called about every 50 ms while the plant runs (progress display).
+
+    Raises
+    ------
+    RunError
+        A process exited with an error, or the run did not end within ``spec.timeout_s``.
+    """
+    env = dict(os.environ if env is None else env)
+    spec.log_dir.mkdir(parents=True, exist_ok=True)
+    spec.bag_path.parent.mkdir(parents=True, exist_ok=True)
+    if spec.bag_path.exists():
+        spec.bag_path.unlink()
+    procs: list[_Proc] = []
+
+    def start(name: str, node: NodeSpec) -> _Proc:
+        proc = _Proc(name, node.argv(), spec.log_dir / f"{spec.label}-{name}.log", env)
+        procs.append(proc)
+        return proc
+
+    t0 = time.monotonic()
+    try:
+        recorder = start("recorder", spec.recorder)
+        controller = start("controller", spec.controller)
+        plant = start("plant", spec.plant)
+        while plant.running():
+            for proc in (recorder, controller):
+                if not proc.running():
+                    raise RunError(f"[{spec.label}] the {proc.name} exited early (code "
+                                   f"{proc.proc.returncode}):\n{proc.tail()}")
+            if time.monotonic() - t0 > spec.timeout_s:
+                raise RunError(f"[{spec.label}] the run did not finish within {spec.timeout_s:.0f} s;"
+                               f" plant log:\n{plant.tail()}")
+            if on_poll is not None:
+                on_poll()
+            time.sleep(0.05)
+        if plant.proc.returncode != 0:
+            raise RunError(f"[{spec.label}] the plant failed (code {plant.proc.returncode}):\n{plant.tail()}")
+        if controller.stop(signal.SIGINT) not in (0, -signal.SIGINT):
+            raise RunError(f"[{spec.label}] the controller failed (code {controller.proc.returncode}):\n"
+                           f"{controller.tail()}")
+        deadline = time.monotonic() + spec.recorder_idle_timeout_s
+        while recorder.running() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        if recorder.stop(signal.SIGINT) not in (0, -signal.SIGINT):
+            raise RunError(f"[{spec.label}] the recorder failed (code {recorder.proc.returncode}):\n"
+                           f"{recorder.tail()}")
+        if not spec.bag_path.exists():
+            raise RunError(f"[{spec.label}] the recorder wrote no bag at {spec.bag_path}:\n{recorder.tail()}")
+        return RunResult(spec.label, spec.bag_path, time.monotonic() - t0, plant.output())
+    finally:
+        for proc in reversed(procs):
+            proc.stop(signal.SIGINT)
+
+
+def check_bag_paths(paths: Sequence[Path]) -> None:
+    """Raise RunError if a bag is missing or empty."""
+    for path in paths:
+        if not path.exists() or path.stat().st_size == 0:
+            raise RunError(f"bag {path} is missing or empty")

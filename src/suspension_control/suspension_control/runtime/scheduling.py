@@ -1,0 +1,142 @@
+"""Scheduling of the LPV controller: rho1 from the measured suspension deflection.
+
+method.md Section 5: rho1 = rho_max (comfort) while |z_def| is far from the travel bound
+on its side, decreasing to rho_min (deflection control) as z_def approaches that bound.
+With the bound on the side of z_def written b (``deflection_max_m`` for z_def >= 0,
+``-deflection_min_m`` for z_def < 0) and the ratio r = |z_def| / b:
+
+    rho1 = rho_max                                   for r <= comfort_fraction
+    rho1 = rho_max - (rho_max - rho_min) * s         between, s = (r - comfort) / (limit - comfort)
+    rho1 = rho_min                                   for r >= limit_fraction
+
+rho2 = 1 - rho1 is part of the design (the controller file's scheduling parameter is
+rho1). An optional first-order filter (separate time constants toward deflection control
+and back toward comfort) and an optional rate limit smooth rho1; the polytopic design is
+quadratically stable for any rate of variation, so they only shape the response.
+
+Plain Python, no ROS.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class ScheduleSettings:
+    """Parameters of the deflection schedule.
+
+    Attributes
+    ----------
+    rho_min, rho_max : float
+        Range of rho1 (deflection control at rho_min, comfort at rho_max).
+    deflection_min_m, deflection_max_m : float
+        Travel bounds of z_def (min < 0 < max).
+    comfort_fraction : float
+        |z_def| / bound at and below which rho1 = rho_max.
+    limit_fraction : float
+        |z_def| / bound at and above which rho1 = rho_min (> comfort_fraction).
+    attack_time_constant_s : float
+        First-order filter time constant while rho1 decreases (toward deflection
+        control); 0 = no filter.
+    release_time_constant_s : float
+        First-order filter time constant while rho1 increases (back to comfort); 0 = none.
+    rate_limit_per_s : float
+        Largest |d rho1 / dt| [1/s]; 0 = no limit.
+    """
+
+    rho_min: float = 0.1
+    rho_max: float = 0.9
+    deflection_min_m: float = -0.09
+    deflection_max_m: float = 0.05
+    comfort_fraction: float = 0.3
+    limit_fraction: float = 0.7
+    attack_time_constant_s: float = 0.0
+    release_time_constant_s: float = 0.0
+    rate_limit_per_s: float = 0.0
+
+    def validate(self) -> None:
+        """Raise ``ValueError`` naming the field when the settings are inconsistent."""
+        values = {name: getattr(self, name) for name in self.__dataclass_fields__}
+        for name, value in values.items():
+            if not math.isfinite(value):
+                raise ValueError(f"{name}: must be finite, got {value}")
+        if not self.rho_min < self.rho_max:
+            raise ValueError(f"rho_min ({self.rho_min}) must be < rho_max ({self.rho_max})")
+        if not self.deflection_min_m < 0.0 < self.deflection_max_m:
+            raise ValueError("travel bounds must satisfy deflection_min_m < 0 < deflection_max_m")
+        if not 0.0 <= self.comfort_fraction < self.limit_fraction <= 1.0:
+            raise ValueError(f"need 0 <= comfort_fraction ({self.comfort_fraction}) < limit_fraction "
+                             f"({self.limit_fraction}) <= 1")
+        for name in ("attack_time_constant_s", "release_time_constant_s", "rate_limit_per_s"):
+            if values[name] < 0.0:
+                raise ValueError(f"{name}: must be >= 0, got {values[name]}")
+
+
+def rho_from_deflection(deflection_m: float, settings: ScheduleSettings) -> float:
+    """The unfiltered schedule rho1(z_def) (see the module docstring).
+
+    Parameters
+    ----------
+    deflection_m : float
+        Measured suspension deflection z_def [m].
+    settings : ScheduleSettings
+        Schedule parameters.
+
+    Returns
+    -------
+    float
+        rho1 in [rho_min, rho_max].
+    """
+    if deflection_m >= 0.0:
+        ratio = deflection_m / settings.deflection_max_m
+    else:
+        ratio = deflection_m / settings.deflection_min_m
+    if ratio <= settings.comfort_fraction:
+        return settings.rho_max
+    if ratio >= settings.limit_fraction:
+        return settings.rho_min
+    s = (ratio - settings.comfort_fraction) / (settings.limit_fraction - settings.comfort_fraction)
+    return settings.rho_max - (settings.rho_max - settings.rho_min) * s
+
+
+class DeflectionScheduler:
+    """rho1 from the deflection, with the optional filter and rate limit (stateful).
+
+    Parameters
+    ----------
+    settings : ScheduleSettings
+        Schedule parameters (validated here).
+    sample_time_s : float
+        Update period [s].
+    """
+
+    def __init__(self, settings: ScheduleSettings, sample_time_s: float) -> None:
+        settings.validate()
+        if not sample_time_s > 0.0:
+            raise ValueError(f"sample_time_s must be > 0, got {sample_time_s}")
+        self.settings = settings
+        self.sample_time_s = sample_time_s
+        # Backward-Euler first-order filter gains: stable for any time constant.
+        self._attack_gain = sample_time_s / (settings.attack_time_constant_s + sample_time_s)
+        self._release_gain = sample_time_s / (settings.release_time_constant_s + sample_time_s)
+        self._max_step = settings.rate_limit_per_s * sample_time_s if settings.rate_limit_per_s > 0 else math.inf
+        self.rho = settings.rho_max
+
+    def reset(self, rho: float | None = None) -> None:
+        """Restart the filter at ``rho`` (rho_max, comfort, by default)."""
+        self.rho = self.settings.rho_max if rho is None else min(max(rho, self.settings.rho_min),
+                                                                  self.settings.rho_max)
+
+    def update(self, deflection_m: float) -> float:
+        """Advance one sample with the measured deflection; return the new rho1."""
+        target = rho_from_deflection(deflection_m, self.settings)
+        rho = self.rho
+        gain = self._attack_gain if target < rho else self._release_gain
+        step = gain * (target - rho)
+        if step > self._max_step:
+            step = self._max_step
+        elif step < -self._max_step:
+            step = -self._max_step
+        self.rho = rho + step
+        return self.rho
