@@ -4,7 +4,7 @@
 # `ros2 run suspension_control demo` override scenario, plant backend and pacing.
 demo:
   output_dir: out/demo
-  scenario_file: config/scenarios/step_4cm.yaml
+  scenario_file: config/scenarios/step_reference.yaml
   backend: mujoco                 # or two_dof
   pacing: lockstep                # or realtime
   plant:
@@ -12,10 +12,13 @@ demo:
     executable: plant_node
     params_file: config/plant/plant_mujoco.yaml
     wait_for_subscribers: 2       # controller and recorder
+    overrides: {}
   recorder:
     package: suspension_control
     executable: recorder
     params_file: config/recording/recorder.yaml
+    overrides:
+      stop_after_idle_s: 2.0      # the recorder closes its bag once the run has ended
   # Node parameter names the demo sets on top of the params files.
   parameter_names:
     plant_scenario: scenario_file

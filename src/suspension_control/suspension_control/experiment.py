@@ -143,10 +143,12 @@ def run_closed_loop(spec: RunSpec, env: Mapping[str, str] | None = None,
         controller = start("controller", spec.controller)
         plant = start("plant", spec.plant)
         while plant.running():
-            for proc in (recorder, controller):
-                if not proc.running():
-                    raise RunError(f"[{spec.label}] the {proc.name} exited early (code "
-                                   f"{proc.proc.returncode}):\n{proc.tail()}")
+            # The recorder may close its bag by itself (idle) while the plant shuts down;
+            # any other exit before the plant's is a failure.
+            if not controller.running() or (not recorder.running() and recorder.proc.returncode != 0):
+                failed = controller if not controller.running() else recorder
+                raise RunError(f"[{spec.label}] the {failed.name} exited early (code "
+                               f"{failed.proc.returncode}):\n{failed.tail()}")
             if time.monotonic() - t0 > spec.timeout_s:
                 raise RunError(f"[{spec.label}] the run did not finish within {spec.timeout_s:.0f} s;"
                                f" plant log:\n{plant.tail()}")

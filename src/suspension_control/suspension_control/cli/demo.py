@@ -89,14 +89,15 @@ def build_run_specs(demo: dict[str, Any], root: Path, output_dir: Path,
                          {names["plant_scenario"]: str(_resolve(demo["scenario_file"], root)),
                           names["plant_backend"]: demo.get("backend", "mujoco"),
                           names["plant_pacing"]: pacing,
-                          names["plant_wait_for_subscribers"]: int(plant_cfg.get("wait_for_subscribers", 2))})
+                          names["plant_wait_for_subscribers"]: int(plant_cfg.get("wait_for_subscribers", 2)),
+                          **(plant_cfg.get("overrides") or {})})
         controller = NodeSpec("suspension_control", "controller_node",
                               str(_resolve(run["controller_params"], root)),
                               {names["controller_pacing"]: pacing})
         rec_cfg = demo["recorder"]
         recorder = NodeSpec(rec_cfg.get("package", "suspension_control"), rec_cfg.get("executable", "recorder"),
                             str(_resolve(rec_cfg["params_file"], root)),
-                            {names["recorder_output"]: str(bag)})
+                            {names["recorder_output"]: str(bag), **(rec_cfg.get("overrides") or {})})
         specs.append(RunSpec(label, plant, controller, recorder, bag, output_dir / "logs"))
     return specs
 
