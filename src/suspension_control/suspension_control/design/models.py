@@ -129,7 +129,6 @@ def feedback_loop(car: StateSpace, controller: StateSpace, measured_row: int | l
     if np.any(Dy[:, 1] != 0.0):
         raise ValueError("the measured signal must not depend directly on u (algebraic loop)")
     Ak, Bk, Ck, Dk = controller.A, controller.B, controller.C, controller.D
-    nk = Ak.shape[0]
     b_r, b_u = car.B[:, :1], car.B[:, 1:]
     d_r, d_u = car.D[:, :1], car.D[:, 1:]
     A = np.block([
@@ -139,8 +138,6 @@ def feedback_loop(car: StateSpace, controller: StateSpace, measured_row: int | l
     B = np.vstack([b_r + b_u @ Dk @ Dy[:, :1], Bk @ Dy[:, :1]])
     C = np.hstack([car.C + d_u @ Dk @ Cy, d_u @ Ck])
     D = d_r + d_u @ Dk @ Dy[:, :1]
-    if nk == 0:
-        A, B, C = A[:4, :4], B[:4], C[:, :4]
     return StateSpace(A, B, C, D)
 
 

@@ -163,6 +163,9 @@ class GeneralizedPlant:
     C2: np.ndarray
     D21: np.ndarray
     D22: np.ndarray
+    #: Unit [m] the weights' lengths are written in: the synthesis tries this numerical
+    #: state scaling first (see ``lmi.NUMERICAL_SCALINGS``).
+    length_unit_m: float = 1.0
 
     @property
     def sizes(self) -> tuple[int, int, int, int, int]:
@@ -216,4 +219,4 @@ def generalized_plant(vehicle: VehicleParameters, weights: WeightParameters, rho
     C2[0, :4] = car.C[1]
     D21 = np.array([[0.0, w.noise_gain]])
     return GeneralizedPlant(A=A, B1=B1, B2=B2, C1=C1, D11=np.zeros((3, 2)), D12=D12, C2=C2, D21=D21,
-                            D22=np.zeros((1, 1)))
+                            D22=np.zeros((1, 1)), length_unit_m=weights.units.length_unit_m)

@@ -1,0 +1,25 @@
+# H-infinity design file (docs/design.md). Run: synthesize config/design/lti_comfort.yaml
+design:
+  name: lti_comfort
+  # Comfort-optimal LTI design: argmin of J_v, v = {10, 10, 1, 1}, over the 19 x 19 grid
+  # (rho1, rho2) in [0.1, 1]^2 (criterion study: docs/design.md).
+  rho: {rho1: 0.15, rho2: 0.1}
+  vehicle_file: ../vehicle/renault_scenic.yaml
+  weights:
+    # Unit convention of the published weight values (method.md Sections 3 and 8): lengths
+    # in m, forces in kN, i.e. W_u = 5e-2 per kN (5e-5 per N). Chosen from the criterion maps
+    # (docs/design.md): read in SI (N) the controller is ~0.
+    units: {length_unit: m, force_unit: kN}
+    zs_gain: 10.0          # W_zs = zs_gain rho1 / (s / (2 pi zs_cutoff_hz) + 1)
+    zs_cutoff_hz: 6.0
+    zdef_gain: 20.0        # W_zdef = zdef_gain rho2 / (s / (2 pi zdef_cutoff_hz) + 1)
+    zdef_cutoff_hz: 1.0
+    u_gain: 5.0e-2         # W_u
+    road_gain: 7.0e-3      # z_r = W_zr w1
+    noise_gain: 1.0e-4     # n = W_n w2
+  synthesis:
+    # Re-solve with gamma <= (1 + r) gamma_opt for better-conditioned controllers
+    # (slower controller poles, implementable at 1 kHz): docs/design.md quantifies it.
+    gamma_relaxation: 0.02
+  discretization: {sample_time_s: 0.001, method: tustin}
+  output: ../controllers/lti_comfort.yaml

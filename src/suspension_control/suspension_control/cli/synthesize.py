@@ -1,0 +1,80 @@
+"""``synthesize``: H-infinity synthesis of a design file into a vertex-controller file.
+
+Example::
+
+    synthesize config/design/lpv.yaml                  # writes config/controllers/lpv.yaml
+    synthesize config/design/lti_comfort.yaml --output /tmp/k.yaml
+
+Prints gamma and the criterion terms of each vertex design against the passive car.
+Exit status: 0 written, 2 bad input (file or field named), 1 synthesis failed (nothing
+written).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Sequence
+
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="synthesize", description=__doc__.split("\n\n")[0])
+    parser.add_argument("design", help="design YAML (config/design/*.yaml)")
+    parser.add_argument("--output", default=None, help="controller file to write (default: the design's output)")
+    return parser
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    """Entry point; returns the exit status."""
+    opts = build_parser().parse_args(args)
+    from quarter_car_sim.vehicle import ConfigError
+
+    from suspension_control.design.controller_file import ControllerFileError, save_vertex_controllers
+    from suspension_control.design.criterion import TERM_NAMES, controller_terms, passive_terms
+    from suspension_control.design.design_config import load_design, synthesize_design
+    from suspension_control.design.lmi import IllPosedProblemError, SynthesisError
+
+    try:
+        spec = load_design(opts.design)
+    except ConfigError as exc:
+        print(f"synthesize: {exc}", file=sys.stderr)
+        return 2
+    output = Path(opts.output) if opts.output else spec.output
+    if output is None:
+        print(f"synthesize: {opts.design}: field 'design.output': missing and no --output given", file=sys.stderr)
+        return 2
+    try:
+        controllers, result = synthesize_design(spec)
+    except IllPosedProblemError as exc:
+        print(f"synthesize: {opts.design}: ill-posed design, nothing written: {exc}", file=sys.stderr)
+        return 2
+    except SynthesisError as exc:
+        print(f"synthesize: {opts.design}: synthesis failed, nothing written: {exc}", file=sys.stderr)
+        return 1
+    try:
+        save_vertex_controllers(controllers, output)
+    except ControllerFileError as exc:
+        print(f"synthesize: {exc}", file=sys.stderr)
+        return 1
+    units = spec.weights.units
+    print(f"synthesize: {spec.name}: {len(controllers.vertices)} vertex controller(s) of order {controllers.n_states}, "
+          f"weights in {units.length_unit}/{units.force_unit}")
+    print(f"  gamma = {result.gamma:.6g} (minimal {result.gamma_optimal:.6g}, relaxation {spec.gamma_relaxation:g}); "
+          f"verified closed-loop norms: {', '.join(f'{x:.6g}' for x in result.closed_loop_norms)}")
+    print(f"  solver {result.solve_time_s * 1e3:.1f} ms, modelling {result.setup_time_s * 1e3:.1f} ms; "
+          f"fastest controller pole {result.conditioning['max_controller_pole_rad_s']:.4g} rad/s")
+    passive = passive_terms(spec.vehicle)
+    print("  criterion terms (controller / passive):")
+    print("    " + "  ".join(f"{n:>14s}" for n in ("vertex", *TERM_NAMES)))
+    print("    " + "  ".join(f"{s:>14s}" for s in ("passive", *(f"{t:.5g}" for t in passive))))
+    for vertex, rho in zip(controllers.vertices, controllers.metadata["vertex_rho"]):
+        terms = controller_terms(spec.vehicle, vertex.continuous.as_state_space(), controllers.c0_n_s_per_m)
+        label = f"rho=({rho[0]:.2f},{rho[1]:.2f})"
+        print("    " + "  ".join(f"{s:>14s}" for s in (label, *(f"{t:.5g} ({t / p:.3f})" for t, p in zip(terms, passive)))))
+    print(f"  written {output} ({controllers.design_hash[:19]}...)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

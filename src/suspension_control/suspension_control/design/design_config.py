@@ -1,0 +1,233 @@
+"""Design files (``config/design/*.yaml``) and the synthesis they describe.
+
+A design file names the vehicle, the weights with their unit convention, either a fixed
+(rho1, rho2) (LTI design) or a scheduling box (polytopic LPV design), the synthesis
+options and the discretization. :func:`synthesize_design` turns it into a verified
+:class:`~.controller_file.VertexControllerSet`. Plain Python, no ROS.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from quarter_car_sim.vehicle import ConfigError, VehicleParameters, load_vehicle, load_yaml_file
+
+from .controller_file import (ControllerVertex, StateSpaceMatrices, VertexControllerSet, design_hash)
+from .discretize import METHODS, discretize
+from .lmi import SynthesisResult, synthesize_polytopic
+from .polytope import vertex_coordinates
+from .weights import WeightParameters, generalized_plant
+
+RHO_NAMES: tuple[str, str] = ("rho1", "rho2")
+#: The only dependent-rho expression supported besides a fixed number.
+COMPLEMENT = "1 - rho1"
+
+
+@dataclass(frozen=True)
+class DesignSpec:
+    """A parsed design file.
+
+    Attributes
+    ----------
+    name : str
+        Name written into the controller file.
+    vehicle : VehicleParameters
+    weights : WeightParameters
+    parameters : dict
+        Scheduling parameters ``{name: (min, max)}`` in vertex-bit order; empty for LTI.
+    fixed : dict
+        The rho values that are not scheduling parameters: a number, or ``"1 - rho1"``.
+    gamma_relaxation : float
+        Relative gamma relaxation of the re-solve (0 = minimal-gamma controllers).
+    sample_time_s : float
+    discretization : str
+    output : Path or None
+        Where ``synthesize`` writes the controller file by default.
+    source : str
+        The design file.
+    """
+
+    name: str
+    vehicle: VehicleParameters
+    weights: WeightParameters
+    parameters: dict
+    fixed: dict
+    gamma_relaxation: float = 0.0
+    sample_time_s: float = 1e-3
+    discretization: str = "tustin"
+    output: Path | None = None
+    source: str = "<mapping>"
+    c0_n_s_per_m: float = field(default=float("nan"))
+
+    def rho_at(self, point: Mapping[str, float]) -> tuple[float, float]:
+        """(rho1, rho2) at a scheduling point ``{name: value}``."""
+        values = dict(point)
+        for name, rule in self.fixed.items():
+            if rule != COMPLEMENT:
+                values[name] = float(rule)
+        for name, rule in self.fixed.items():
+            if rule == COMPLEMENT:
+                values[name] = 1.0 - values["rho1"]
+        return values["rho1"], values["rho2"]
+
+    def scheduling_metadata(self) -> dict[str, Any]:
+        """The scheduling part of the controller-file metadata (hashed)."""
+        return {"parameters": {k: [float(a), float(b)] for k, (a, b) in self.parameters.items()},
+                "fixed": {k: (v if isinstance(v, str) else float(v)) for k, v in self.fixed.items()}}
+
+
+def _number(data: Mapping, key: str, source: str, prefix: str, default: float | None = None) -> float:
+    if key not in data:
+        if default is None:
+            raise ConfigError(source, prefix + key, "missing")
+        return default
+    value = data[key]
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ConfigError(source, prefix + key, f"expected a finite number, got {value!r}")
+    return float(value)
+
+
+def load_design(path: str | Path) -> DesignSpec:
+    """Load and validate a design file.
+
+    Raises
+    ------
+    ConfigError
+        Naming the file and the field (unknown field, bad number, rho out of (0, inf),
+        empty or inverted bounds, unknown discretization, ill-posed weights).
+    """
+    path = Path(path)
+    source = str(path)
+    data = load_yaml_file(path)
+    if not isinstance(data, Mapping) or not isinstance(data.get("design"), Mapping):
+        raise ConfigError(source, "design", "missing top-level 'design:' mapping")
+    d = data["design"]
+    known = {"name", "vehicle_file", "rho", "scheduling", "weights", "synthesis", "discretization", "output"}
+    unknown = sorted(set(d) - known)
+    if unknown:
+        raise ConfigError(source, f"design.{unknown[0]}", f"unknown field (known: {', '.join(sorted(known))})")
+    name = d.get("name")
+    if not isinstance(name, str) or not name:
+        raise ConfigError(source, "design.name", "expected a non-empty string")
+    vehicle_file = d.get("vehicle_file")
+    if not isinstance(vehicle_file, str):
+        raise ConfigError(source, "design.vehicle_file", "expected a path (relative to the design file)")
+    vehicle = load_vehicle((path.parent / vehicle_file).resolve())
+    weights = WeightParameters.from_mapping(d.get("weights", {}), source=source, prefix="design.weights")
+    parameters: dict[str, tuple[float, float]] = {}
+    fixed: dict[str, Any] = {}
+    if ("rho" in d) == ("scheduling" in d):
+        raise ConfigError(source, "design.rho", "give exactly one of 'rho' (LTI design) or 'scheduling' (LPV design)")
+    if "rho" in d:
+        rho = d["rho"]
+        if not isinstance(rho, Mapping) or set(rho) != set(RHO_NAMES):
+            raise ConfigError(source, "design.rho", "expected {rho1: <number>, rho2: <number>}")
+        for key in RHO_NAMES:
+            fixed[key] = _number(rho, key, source, "design.rho.")
+    else:
+        sched = d["scheduling"]
+        if not isinstance(sched, Mapping) or not isinstance(sched.get("parameters"), Mapping) or not sched["parameters"]:
+            raise ConfigError(source, "design.scheduling.parameters", "expected a mapping {rho1: [min, max], ...}")
+        unknown = sorted(set(sched) - {"parameters", *RHO_NAMES})
+        if unknown:
+            raise ConfigError(source, f"design.scheduling.{unknown[0]}", "unknown field")
+        for key, bounds in sched["parameters"].items():
+            where = f"design.scheduling.parameters.{key}"
+            if key not in RHO_NAMES:
+                raise ConfigError(source, where, f"unknown scheduling parameter (known: {', '.join(RHO_NAMES)})")
+            if (not isinstance(bounds, list) or len(bounds) != 2
+                    or any(isinstance(b, bool) or not isinstance(b, (int, float)) or not math.isfinite(b) for b in bounds)):
+                raise ConfigError(source, where, "expected [min, max] (finite numbers)")
+            if not 0.0 < bounds[0] < bounds[1]:
+                raise ConfigError(source, where, f"expected 0 < min < max, got {bounds}")
+            parameters[key] = (float(bounds[0]), float(bounds[1]))
+        for key in RHO_NAMES:
+            if key in parameters:
+                if key in sched:
+                    raise ConfigError(source, f"design.scheduling.{key}", "is a scheduling parameter already")
+                continue
+            rule = sched.get(key)
+            if rule == COMPLEMENT and key == "rho2" and "rho1" in parameters:
+                fixed[key] = COMPLEMENT
+            elif isinstance(rule, (int, float)) and not isinstance(rule, bool) and math.isfinite(rule):
+                fixed[key] = float(rule)
+            else:
+                raise ConfigError(source, f"design.scheduling.{key}",
+                                  f"expected a number or '{COMPLEMENT}' (rho2 only, with rho1 scheduled), got {rule!r}")
+    for key, value in fixed.items():
+        if isinstance(value, float) and not value > 0.0:
+            raise ConfigError(source, f"design.rho.{key}", f"must be > 0 (a zero weight makes the problem singular), got {value}")
+    if fixed.get("rho2") == COMPLEMENT and not parameters["rho1"][1] < 1.0:
+        raise ConfigError(source, "design.scheduling.parameters.rho1",
+                          "with rho2 = 1 - rho1 the upper bound must be < 1 (rho2 must stay > 0)")
+    synthesis = d.get("synthesis", {}) or {}
+    if not isinstance(synthesis, Mapping) or set(synthesis) - {"gamma_relaxation"}:
+        raise ConfigError(source, "design.synthesis", "expected a mapping {gamma_relaxation}")
+    relax = _number(synthesis, "gamma_relaxation", source, "design.synthesis.", 0.0)
+    if not 0.0 <= relax <= 1.0:
+        raise ConfigError(source, "design.synthesis.gamma_relaxation", f"expected 0 <= value <= 1, got {relax}")
+    disc = d.get("discretization", {}) or {}
+    if not isinstance(disc, Mapping) or set(disc) - {"sample_time_s", "method"}:
+        raise ConfigError(source, "design.discretization", "expected a mapping {sample_time_s, method}")
+    sample_time = _number(disc, "sample_time_s", source, "design.discretization.", 1e-3)
+    if not sample_time > 0.0:
+        raise ConfigError(source, "design.discretization.sample_time_s", f"must be > 0, got {sample_time}")
+    method = disc.get("method", "tustin")
+    if method not in METHODS:
+        raise ConfigError(source, "design.discretization.method", f"unknown method {method!r} (known: {', '.join(METHODS)})")
+    output = d.get("output")
+    if output is not None and not isinstance(output, str):
+        raise ConfigError(source, "design.output", "expected a path (relative to the design file)")
+    return DesignSpec(name=name, vehicle=vehicle, weights=weights, parameters=parameters, fixed=fixed,
+                      gamma_relaxation=relax, sample_time_s=sample_time, discretization=method,
+                      output=(path.parent / output).resolve() if output else None, source=source,
+                      c0_n_s_per_m=vehicle.damping_n_s_m)
+
+
+def synthesize_design(spec: DesignSpec) -> tuple[VertexControllerSet, SynthesisResult]:
+    """Run the synthesis of a design and package the verified controllers.
+
+    Raises
+    ------
+    IllPosedProblemError, SynthesisError
+        From the synthesis (nothing is returned for a non-optimal or unverified result).
+    """
+    names = tuple(spec.parameters)
+    bounds = np.array([spec.parameters[k] for k in names], dtype=float).reshape(-1, 2)
+    corners = vertex_coordinates(bounds)
+    plants = []
+    for corner in corners:
+        rho1, rho2 = spec.rho_at(dict(zip(names, corner)))
+        plants.append(generalized_plant(spec.vehicle, spec.weights, rho1, rho2, spec.c0_n_s_per_m))
+    result = synthesize_polytopic(plants, gamma_relaxation=spec.gamma_relaxation)
+    vertices = tuple(
+        ControllerVertex(coordinates=corner.copy(),
+                         continuous=StateSpaceMatrices.from_state_space(k),
+                         discrete=StateSpaceMatrices.from_state_space(
+                             discretize(k, spec.sample_time_s, spec.discretization)))
+        for corner, k in zip(corners, result.controllers))
+    metadata = {
+        "vehicle": spec.vehicle.to_dict(),
+        "weights": spec.weights.to_dict(),
+        "scheduling": spec.scheduling_metadata(),
+        "synthesis": {"method": "LMI (Scherer-Gahinet-Chilali), common X and Y over the vertices",
+                      "solver": "cvxpy + Clarabel", "gamma_relaxation": spec.gamma_relaxation},
+        "unit_convention": {"length_unit": spec.weights.units.length_unit, "force_unit": spec.weights.units.force_unit,
+                            "meaning": "units the weight values are written in; the matrices are SI"},
+        "gamma_optimal": result.gamma_optimal,
+        "closed_loop_norms": list(result.closed_loop_norms),
+        "solver_status": result.status,
+        "vertex_rho": [list(spec.rho_at(dict(zip(names, c)))) for c in corners],
+        "design_file": Path(spec.source).name,
+    }
+    controllers = VertexControllerSet(
+        name=spec.name, parameter_names=names, bounds=bounds, vertices=vertices,
+        sample_time_s=spec.sample_time_s, discretization=spec.discretization, c0_n_s_per_m=spec.c0_n_s_per_m,
+        gamma=result.gamma, design_hash=design_hash(metadata, spec.sample_time_s, spec.discretization,
+                                                    spec.c0_n_s_per_m),
+        metadata=metadata)
+    return controllers, result

@@ -1,0 +1,81 @@
+"""How much the 1 kHz discretization changes the closed loop (docs/design.md, "Discretization").
+
+Compares, on the nominal car sampled at T (ZOH plant), the continuous design with
+
+* ``blend_discrete``: the runtime scheme, blend the discretized vertex matrices, and
+* ``discretize_blend``: discretize the blended continuous controller at each rho,
+
+by the I terms of the criterion and the worst relative change of the frequency
+response of each output over 0.1-30 Hz. Plain numpy, no ROS.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .controller_file import VertexControllerSet
+from .criterion import TERM_NAMES, criterion_terms
+from .discretize import discretize, sampled_loop, spectral_radius
+from .hinf_norm import frequency_response
+from .models import StateSpace, controller_loop, quarter_car
+
+
+def discrete_frequency_response(loop: StateSpace, sample_time_s: float, f_hz: np.ndarray) -> np.ndarray:
+    """``G(exp(j 2 pi f T))`` of a discrete loop, shape ``(len(f), n_out, n_in)``."""
+    z = np.exp(1j * 2 * np.pi * f_hz * sample_time_s)
+    n = loop.A.shape[0]
+    return np.array([loop.C @ np.linalg.solve(zk * np.eye(n) - loop.A, loop.B) + loop.D for zk in z])
+
+
+def compare(controllers: VertexControllerSet, rho_values: np.ndarray, delay_samples: int = 0) -> dict:
+    """Worst-case differences over ``rho_values`` between continuous and discrete loops."""
+    vehicle = controllers.vehicle()
+    T = controllers.sample_time_s
+    car = quarter_car(vehicle, controllers.c0_n_s_per_m)
+    f = np.linspace(0.1, 30.0, 600)
+    out = {"max_rel_response_change": {}, "max_spectral_radius": {}, "max_term_change": {}}
+    # Direct comparison of the two schemes: the controllers' own frequency responses.
+    worst_scheme = 0.0
+    for rho in rho_values:
+        point = [rho] if controllers.n_params else []
+        kbd = controllers.blended(point, form="discrete").as_state_space()
+        kdb = discretize(controllers.blended(point, form="continuous").as_state_space(), T, controllers.discretization)
+        ga, gb = discrete_frequency_response(kbd, T, f), discrete_frequency_response(kdb, T, f)
+        worst_scheme = max(worst_scheme, float(np.max(np.abs(ga - gb)) / np.max(np.abs(gb))))
+    out["max_rel_controller_difference_between_schemes"] = worst_scheme
+    for scheme in ("blend_discrete", "discretize_blend"):
+        worst_resp, worst_radius, worst_terms = 0.0, 0.0, np.zeros(4)
+        for rho in rho_values:
+            point = [rho] if controllers.n_params else []
+            kc = controllers.blended(point, form="continuous").as_state_space()
+            if scheme == "blend_discrete":
+                kd = controllers.blended(point, form="discrete").as_state_space()
+            else:
+                kd = discretize(kc, T, controllers.discretization)
+            loop_c = controller_loop(vehicle, kc, controllers.c0_n_s_per_m)
+            loop_d = sampled_loop(car, kd, T, delay_samples=delay_samples)
+            worst_radius = max(worst_radius, spectral_radius(loop_d.A))
+            gc = np.abs(frequency_response(loop_c, 2 * np.pi * f)[:, :, 0])
+            gd = np.abs(discrete_frequency_response(loop_d, T, f)[:, :, 0])
+            worst_resp = max(worst_resp, float(np.max(np.abs(gd - gc) / np.maximum(gc, 1e-12))))
+            # I terms of the discrete loop on the same frequency grid as the criterion.
+            terms_c = criterion_terms(loop_c)
+            terms_d = _discrete_terms(loop_d, T)
+            worst_terms = np.maximum(worst_terms, np.abs(terms_d / terms_c - 1.0))
+        out["max_rel_response_change"][scheme] = worst_resp
+        out["max_spectral_radius"][scheme] = worst_radius
+        out["max_term_change"][scheme] = {n: float(x) for n, x in zip(TERM_NAMES, worst_terms)}
+    return out
+
+
+def _discrete_terms(loop_d: StateSpace, T: float) -> np.ndarray:
+    from .criterion import FREQUENCY_STEP_HZ, TERMS
+    from .models import OUTPUT_NAMES
+
+    values = []
+    for _, output, lo, hi in TERMS:
+        f = np.linspace(lo, hi, int(np.ceil((hi - lo) / FREQUENCY_STEP_HZ / 4)) + 1)
+        row = OUTPUT_NAMES.index(output)
+        g = discrete_frequency_response(StateSpace(loop_d.A, loop_d.B, loop_d.C[row:row + 1], loop_d.D[row:row + 1]),
+                                        T, f)
+        values.append(float(np.sqrt(np.trapezoid(np.abs(g[:, 0, 0]) ** 2, f))))
+    return np.array(values)
