@@ -6,6 +6,7 @@ controller design and runtime (``suspension_control``). Plain Python, no ROS.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Mapping
@@ -108,3 +109,36 @@ def load_vehicle(path: str | Path) -> VehicleParameters:
     if not isinstance(data, Mapping) or "vehicle" not in data:
         raise ConfigError(path, "vehicle", "missing top-level 'vehicle:' block")
     return VehicleParameters.from_mapping(data["vehicle"], source=path)
+
+
+def resolve_path(path: str | Path, base_dirs: "list[Path] | tuple[Path, ...]" = (), *,
+                 source: str | Path = "<parameters>", field: str = "path") -> Path:
+    """Find a configuration file given by a possibly relative path.
+
+    An absolute path is used as is. A relative one is tried against each of
+    ``base_dirs`` in order, then the current directory, then ``$SUSPENSION_ROOT`` (the
+    repository root, set by ``ros2_ws/env.sh``), so that paths in parameter files may be
+    written relative to the repository root.
+
+    Raises
+    ------
+    ConfigError
+        No candidate exists; the message names ``source`` and ``field`` and the places tried.
+    """
+    candidate = Path(os.path.expanduser(str(path)))
+    if candidate.is_absolute():
+        if candidate.exists():
+            return candidate
+        raise ConfigError(source, field, f"file not found: {candidate}")
+    roots = [Path(d) for d in base_dirs] + [Path.cwd()]
+    if os.environ.get("SUSPENSION_ROOT"):
+        roots.append(Path(os.environ["SUSPENSION_ROOT"]))
+    tried: list[str] = []
+    for root in roots:
+        if str(root) in tried:
+            continue
+        full = root / candidate
+        if full.exists():
+            return full.resolve()
+        tried.append(str(root))
+    raise ConfigError(source, field, f"file not found: {str(path)!r} (relative to {', '.join(tried)})")

@@ -1,0 +1,21 @@
+# Plant node parameters: mujoco backend, lockstep pacing (docs/plant.md).
+#   ros2 run quarter_car_sim plant_node --ros-args --params-file config/plant/plant_mujoco.yaml
+# Paths are relative to the repository root (or the current directory).
+plant_node:
+  ros__parameters:
+    backend: mujoco                      # two_dof | mujoco
+    vehicle_file: config/vehicle/renault_scenic.yaml
+    scenario_file: config/scenarios/step_reference.yaml
+    tables: ""                         # e.g. config/plant/suspension_tables.yaml; "": linear spring
+    pacing: lockstep                  # lockstep | realtime
+    lockstep_timeout_s: 0.5            # lockstep: wait for each answer this long, then count a timeout
+    watchdog_timeout_s: 0.02           # realtime: fail-safe force after this long without a command
+    late_tolerance_s: 0.0005           # realtime: a step this much past its deadline is late
+    wait_for_subscribers: 1            # measurement subscriptions to wait for (0: start at once)
+    startup_timeout_s: 30.0
+    force_bound_n: 3000.0              # actuator force bound |F| [N]
+    actuator_bandwidth_hz: 0.0         # first-order lag bandwidth [Hz]; 0: ideal actuator
+    duration_s: 0.0                    # 0: the scenario's duration
+    measurement_topic: /suspension/measurement
+    command_topic: /suspension/force_command
+    clock_topic: /clock

@@ -1,0 +1,254 @@
+"""The plant node as a real process over DDS, answered by an in-process rclpy responder."""
+from __future__ import annotations
+
+import math
+import re
+import time
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.ros
+
+SCENARIO = """\
+scenario:
+  name: short_step
+  duration_s: {duration}
+  road: {{type: step, time_s: 0.1, height_m: -0.04}}
+"""
+DAMPING = 1500.0
+
+
+def scenario_file(tmp_path: Path, duration: float = 0.6) -> Path:
+    path = tmp_path / "short_step.yaml"
+    path.write_text(SCENARIO.format(duration=duration))
+    return path
+
+
+class Responder:
+    """Answers each measurement from its subscription callback (lockstep partner)."""
+
+    def __init__(self, context, skip=(), nan_at=(), answer_until=None) -> None:
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+        from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+        from suspension_msgs.msg import ForceCommand, PlantMeasurement
+
+        qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=100)
+        self.node = Node("test_responder", context=context)
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.node)
+        self.skip, self.nan_at, self.answer_until = set(skip), set(nan_at), answer_until
+        self.measurements: list = []
+        self._cmd_type = ForceCommand
+        self._pub = self.node.create_publisher(ForceCommand, "/suspension/force_command", qos)
+        self.node.create_subscription(PlantMeasurement, "/suspension/measurement", self._on_measurement, qos)
+
+    def _on_measurement(self, msg) -> None:
+        self.measurements.append(msg)
+        k = msg.sequence
+        if k in self.skip or (self.answer_until is not None and k >= self.answer_until):
+            return
+        cmd = self._cmd_type()
+        cmd.header.stamp = msg.header.stamp
+        cmd.measurement_sequence = k
+        cmd.force_n = math.nan if k in self.nan_at else -DAMPING * msg.deflection_rate_m_s
+        self._pub.publish(cmd)
+
+    def serve(self, proc, timeout: float = 60.0) -> int:
+        """Spin until the plant process exits; return its exit code."""
+        deadline = time.monotonic() + timeout
+        while proc.proc.poll() is None:
+            assert time.monotonic() < deadline, f"plant did not finish:\n{proc.output()}"
+            self.executor.spin_once(timeout_sec=0.01)
+        for _ in range(20):  # anything still in flight
+            self.executor.spin_once(timeout_sec=0.005)
+        self.node.destroy_node()
+        return proc.proc.returncode
+
+
+def start_plant(start_process, config_dir: Path, scenario: Path, *overrides: str, params: str = "plant_two_dof.yaml"):
+    argv = ["ros2", "run", "quarter_car_sim", "plant_node", "--ros-args",
+            "--params-file", str(config_dir / "plant" / params), "-p", f"scenario_file:={scenario}"]
+    for item in overrides:
+        argv += ["-p", item]
+    return start_process(argv, name="plant_node")
+
+
+def summary(output: str) -> dict[str, str]:
+    line = next(line for line in output.splitlines() if line.startswith("plant_node: done"))
+    return dict(re.findall(r"(\w+)=(\S+)", line))
+
+
+@pytest.mark.slow
+def test_lockstep_exact_counts_and_sequences(rclpy_context, start_process, config_dir, tmp_path):
+    from suspension_msgs.msg import PlantMeasurement
+
+    responder = Responder(rclpy_context)
+    plant = start_plant(start_process, config_dir, scenario_file(tmp_path))
+    assert responder.serve(plant) == 0, plant.output()
+    seqs = [m.sequence for m in responder.measurements]
+    assert seqs == list(range(601))
+    for m in responder.measurements:
+        assert m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec == m.sequence * 1_000_000
+        assert m.header.frame_id == "two_dof"
+        assert m.flags & PlantMeasurement.FLAG_LOCKSTEP_TIMEOUT == 0
+    stats = summary(plant.output())
+    assert (stats["measurements"], stats["steps"], stats["timeouts"], stats["rejected_commands"]) == ("601", "600", "0", "0")
+    # The step at 0.1 s reached the plant and the controller's damping was applied with no delay but one sample.
+    m = responder.measurements
+    assert m[100].road_height_m == -0.04 and m[99].road_height_m == 0.0
+    assert m[150].applied_force_n == pytest.approx(-DAMPING * m[149].deflection_rate_m_s)
+    assert min(x.sprung_height_m for x in m) < -0.01
+
+
+@pytest.mark.slow
+def test_lockstep_runs_are_deterministic(rclpy_context, start_process, config_dir, tmp_path):
+    fields = ("sequence", "deflection_m", "deflection_rate_m_s", "sprung_accel_m_s2", "sprung_height_m",
+              "unsprung_height_m", "road_height_m", "tire_force_n", "applied_force_n", "flags")
+    runs = []
+    for _ in range(2):
+        responder = Responder(rclpy_context)
+        plant = start_plant(start_process, config_dir, scenario_file(tmp_path, 0.4))
+        assert responder.serve(plant) == 0, plant.output()
+        runs.append([tuple(getattr(m, f) for f in fields) for m in responder.measurements])
+    assert len(runs[0]) == 401
+    assert runs[0] == runs[1]
+
+
+@pytest.mark.slow
+def test_lockstep_timeout_is_counted_and_failsafe_applied(rclpy_context, start_process, config_dir, tmp_path):
+    from suspension_msgs.msg import PlantMeasurement
+
+    responder = Responder(rclpy_context, skip={150})
+    plant = start_plant(start_process, config_dir, scenario_file(tmp_path, 0.3), "lockstep_timeout_s:=0.05")
+    assert responder.serve(plant) == 0, plant.output()
+    m = responder.measurements
+    assert [x.sequence for x in m] == list(range(301))
+    flagged = [x.sequence for x in m if x.flags & PlantMeasurement.FLAG_LOCKSTEP_TIMEOUT]
+    assert flagged == [151]
+    assert m[151].flags & PlantMeasurement.FLAG_FAILSAFE_ACTIVE
+    assert m[151].applied_force_n == pytest.approx(-DAMPING * m[150].deflection_rate_m_s)  # the passive law
+    assert summary(plant.output())["timeouts"] == "1"
+
+
+def test_nan_command_is_rejected_and_counted(rclpy_context, start_process, config_dir, tmp_path):
+    from suspension_msgs.msg import PlantMeasurement
+
+    responder = Responder(rclpy_context, nan_at={120, 121})
+    plant = start_plant(start_process, config_dir, scenario_file(tmp_path, 0.3))
+    assert responder.serve(plant) == 0, plant.output()
+    m = responder.measurements
+    rejected = [x.sequence for x in m if x.flags & PlantMeasurement.FLAG_COMMAND_REJECTED]
+    assert rejected == [121, 122]
+    assert all(math.isfinite(x.applied_force_n) for x in m)
+    assert m[122].applied_force_n == pytest.approx(-DAMPING * m[121].deflection_rate_m_s)
+    stats = summary(plant.output())
+    assert stats["rejected_commands"] == "2" and stats["timeouts"] == "0"
+
+
+@pytest.mark.slow
+def test_realtime_watchdog_applies_and_flags_failsafe(rclpy_context, start_process, config_dir, tmp_path):
+    from suspension_msgs.msg import PlantMeasurement
+
+    responder = Responder(rclpy_context, answer_until=300)
+    plant = start_plant(start_process, config_dir, scenario_file(tmp_path, 0.8), "watchdog_timeout_s:=0.02",
+                        params="plant_two_dof_realtime.yaml")
+    t0 = time.monotonic()
+    assert responder.serve(plant) == 0, plant.output()
+    assert time.monotonic() - t0 > 0.8                       # paced to the wall clock
+    # Real time does not wait for a slow subscriber: on a loaded machine a stall longer than
+    # the QoS depth (100 ms) may drop samples, so check order and flags, not completeness.
+    m = responder.measurements
+    seqs = [x.sequence for x in m]
+    assert seqs == sorted(set(seqs)) and seqs[-1] == 800
+    answered = [x for x in m if 10 <= x.sequence < 300 and not x.flags & PlantMeasurement.FLAG_FAILSAFE_ACTIVE]
+    assert answered, "the responder's commands were never applied"
+    assert answered[-1].applied_force_n != 0.0
+    late = [x for x in m if x.sequence >= 300 + 20 + 15]   # 20 ms watchdog (+ slack for a stall)
+    assert late and all(x.flags & PlantMeasurement.FLAG_FAILSAFE_ACTIVE for x in late)
+    last, before = m[-1], {x.sequence: x for x in m}.get(799)
+    if before is not None:
+        assert last.applied_force_n == pytest.approx(-DAMPING * before.deflection_rate_m_s)
+    output = plant.output()
+    assert "fail-safe force applied" in output
+    stats = summary(output)
+    assert stats["measurements"] == "801" and int(stats["watchdog_trips"]) >= 1
+
+
+@pytest.mark.parametrize("override, named", [
+    ("pacing:=fast", "pacing"),
+    ("force_bound_n:=-5.0", "force_bound_n"),
+    ("backend:=adams", "backend"),
+    ("vehicle_file:=no/such/vehicle.yaml", "vehicle_file"),
+])
+def test_bad_parameters_are_refused_naming_them(start_process, config_dir, tmp_path, override, named):
+    plant = start_plant(start_process, config_dir, scenario_file(tmp_path), override)
+    assert plant.wait(timeout=30) == 2
+    output = plant.output()
+    assert named in output and "Traceback" not in output
+
+
+def test_bad_scenario_field_is_named(start_process, config_dir, tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("scenario:\n  duration_s: 1.0\n  road: {type: step, height_m: high}\n")
+    plant = start_plant(start_process, config_dir, bad)
+    assert plant.wait(timeout=30) == 2
+    assert f"{bad}: field 'scenario.road.height_m'" in plant.output()
+
+
+def test_startup_timeout_without_subscribers(start_process, config_dir, tmp_path):
+    plant = start_plant(start_process, config_dir, scenario_file(tmp_path), "startup_timeout_s:=1.0")
+    assert plant.wait(timeout=30) == 1
+    assert "startup_timeout_s" in plant.output()
+
+
+@pytest.mark.slow
+def test_runtime_parameter_changes_are_validated(rclpy_context, start_process, config_dir, tmp_path):
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+
+    responder = Responder(rclpy_context)
+    plant = start_plant(start_process, config_dir, scenario_file(tmp_path, 4.0), params="plant_two_dof_realtime.yaml")
+    client = AsyncParameterClient(responder.node, "plant_node")
+    deadline = time.monotonic() + 20.0
+    while not client.services_are_ready():
+        assert time.monotonic() < deadline and plant.proc.poll() is None, plant.output()
+        responder.executor.spin_once(timeout_sec=0.05)
+
+    def set_one(name, value):
+        future = client.set_parameters([Parameter(name, value=value)])
+        while not future.done():
+            assert time.monotonic() < deadline, "no answer from the plant's parameter service"
+            responder.executor.spin_once(timeout_sec=0.01)
+        return future.result().results[0]
+
+    assert set_one("watchdog_timeout_s", 0.05).successful
+    refused = set_one("backend", "mujoco")
+    assert not refused.successful and "read-only" in refused.reason
+    out_of_range = set_one("lockstep_timeout_s", -1.0)
+    assert not out_of_range.successful
+    assert responder.serve(plant) == 0, plant.output()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("backend, tables", [("mujoco", ""), ("two_dof", "config/plant/suspension_tables.yaml")])
+def test_lockstep_with_mujoco_and_with_tables(rclpy_context, start_process, config_dir, tmp_path, backend, tables):
+    responder = Responder(rclpy_context)
+    plant = start_plant(start_process, config_dir, scenario_file(tmp_path, 0.3), f"backend:={backend}",
+                        f"tables:={tables}" if tables else "tables:=''")
+    assert responder.serve(plant) == 0, plant.output()
+    m = responder.measurements
+    assert [x.sequence for x in m] == list(range(301))
+    assert all(x.header.frame_id == backend for x in m)
+    assert m[0].deflection_m == pytest.approx(0.0, abs=1e-6)                 # static equilibrium
+    assert min(x.sprung_height_m for x in m) < -0.005                          # the step went through
+    assert summary(plant.output())["timeouts"] == "0"
+
+
+def test_unreadable_params_file_is_a_clean_error(start_process, tmp_path):
+    plant = start_process(["ros2", "run", "quarter_car_sim", "plant_node", "--ros-args",
+                           "--params-file", str(tmp_path / "missing.yaml")], name="plant_node")
+    assert plant.wait(timeout=30) == 2
+    output = plant.output()
+    assert "plant_node: error: cannot start ROS" in output and "Traceback" not in output
