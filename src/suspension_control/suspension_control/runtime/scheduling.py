@@ -121,6 +121,15 @@ class DeflectionScheduler:
         self._attack_gain = sample_time_s / (settings.attack_time_constant_s + sample_time_s)
         self._release_gain = sample_time_s / (settings.release_time_constant_s + sample_time_s)
         self._max_step = settings.rate_limit_per_s * sample_time_s if settings.rate_limit_per_s > 0 else math.inf
+        # rho_from_deflection with its constants precomputed (one update runs with cold
+        # caches every 1 ms: fewer lookups matter); the unit tests check both agree.
+        self._inverse_max = 1.0 / settings.deflection_max_m
+        self._inverse_min = 1.0 / settings.deflection_min_m
+        self._comfort = settings.comfort_fraction
+        self._limit = settings.limit_fraction
+        self._rho_min = settings.rho_min
+        self._rho_max = settings.rho_max
+        self._slope = (settings.rho_max - settings.rho_min) / (settings.limit_fraction - settings.comfort_fraction)
         self.rho = settings.rho_max
 
     def reset(self, rho: float | None = None) -> None:
@@ -130,7 +139,13 @@ class DeflectionScheduler:
 
     def update(self, deflection_m: float) -> float:
         """Advance one sample with the measured deflection; return the new rho1."""
-        target = rho_from_deflection(deflection_m, self.settings)
+        ratio = deflection_m * (self._inverse_max if deflection_m >= 0.0 else self._inverse_min)
+        if ratio <= self._comfort:
+            target = self._rho_max
+        elif ratio >= self._limit:
+            target = self._rho_min
+        else:
+            target = self._rho_max - self._slope * (ratio - self._comfort)
         rho = self.rho
         gain = self._attack_gain if target < rho else self._release_gain
         step = gain * (target - rho)

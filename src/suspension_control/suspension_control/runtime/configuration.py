@@ -1,0 +1,314 @@
+"""The controller's parameters and how they build a strategy and a supervised runtime.
+
+:data:`PARAMETERS` is the single list of the controller node's parameters (name,
+default, range, description, whether it may change at run time); the node declares
+them from it. :func:`build_controller` turns a mapping of parameter values into a
+ready :class:`ControllerSetup`, checking everything (files included) and raising a
+:class:`SetupError` that names the parameter or file and the problem. A change at run
+time is a new :func:`build_controller` on the updated values, handed to the running
+:class:`~suspension_control.runtime.supervisor.ControllerRuntime` for a bumpless
+transfer.
+
+Plain Python, no ROS.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Mapping, Optional
+
+from quarter_car_sim.vehicle import ConfigError, VehicleParameters, load_vehicle, load_yaml_file
+from suspension_control.runtime.blended_controller import ANTI_WINDUP_MODES
+from suspension_control.runtime.scheduling import DeflectionScheduler, ScheduleSettings
+from suspension_control.runtime.strategies import (STRATEGY_NAMES, HinfStrategy, LeakyIntegrator,
+                                                   PassiveStrategy, SkyhookStrategy)
+from suspension_control.runtime.supervisor import RuntimeSettings
+
+MODES = ("realtime", "lockstep")
+
+
+class SetupError(ValueError):
+    """A parameter or a file it names is invalid; the message names which and why."""
+
+    def __init__(self, source: str, problem: str) -> None:
+        self.source = source
+        self.problem = problem
+        super().__init__(f"{source}: {problem}")
+
+
+@dataclass(frozen=True)
+class ParameterSpec:
+    """One node parameter.
+
+    Attributes
+    ----------
+    name : str
+    default : bool, int, float or str
+        Default value (the type of the parameter).
+    description : str
+        What it is, with its unit.
+    low, high : float, optional
+        Inclusive range of a number.
+    choices : tuple of str, optional
+        Allowed values of a string.
+    runtime : bool
+        May change at run time (otherwise only at start).
+    """
+
+    name: str
+    default: Any
+    description: str
+    low: Optional[float] = None
+    high: Optional[float] = None
+    choices: tuple[str, ...] = ()
+    runtime: bool = True
+
+
+PARAMETERS: tuple[ParameterSpec, ...] = (
+    ParameterSpec("strategy", "lpv", "Control law: passive, skyhook, lti (one-vertex file) or lpv (scheduled file)",
+                  choices=STRATEGY_NAMES),
+    ParameterSpec("controller_file", "", "Vertex-controller file (YAML) for lti and lpv; ignored otherwise"),
+    ParameterSpec("vehicle_file", "config/vehicle/renault_scenic.yaml",
+                  "Vehicle YAML: travel bounds for the schedule and the input checks, reference damping",
+                  runtime=False),
+    ParameterSpec("mode", "realtime", "realtime: own 1 kHz loop on the steady clock; lockstep: one update per "
+                  "measurement, answered from the subscription callback", choices=MODES, runtime=False),
+    ParameterSpec("sample_time_s", 1e-3, "Update period [s]; must equal the controller file's sample time",
+                  1e-4, 0.1, runtime=False),
+    ParameterSpec("measurement_topic", "/suspension/measurement", "PlantMeasurement topic", runtime=False),
+    ParameterSpec("command_topic", "/suspension/force_command", "ForceCommand topic", runtime=False),
+    ParameterSpec("status_topic", "/suspension/controller_status", "ControllerStatus topic", runtime=False),
+    ParameterSpec("status_rate_hz", 10.0, "ControllerStatus rate [Hz] (of sim time in lockstep)", 0.1, 100.0,
+                  runtime=False),
+    ParameterSpec("force_limit_n", 3000.0, "Force bound of the command, +- [N]", 1.0, 1e5),
+    ParameterSpec("failsafe_damping_n_s_m", 1500.0, "Damping of the fail-safe passive law [N s/m]", 0.0, 1e5),
+    ParameterSpec("stale_timeout_s", 0.02, "Real-time mode: no measurement for this long is a stale-input fault [s]",
+                  1e-3, 10.0),
+    ParameterSpec("deflection_margin_m", 0.02, "A deflection beyond a travel bound by more than this is "
+                  "out of range [m]", 0.0, 1.0),
+    ParameterSpec("max_deflection_rate_m_s", 5.0, "Largest plausible |deflection rate| [m/s]", 0.01, 100.0),
+    ParameterSpec("max_sprung_accel_m_s2", 200.0, "Largest plausible |chassis acceleration| [m/s^2]", 1.0, 1e5),
+    ParameterSpec("recovery_samples", 20, "Consecutive good samples before the strategy takes over again after "
+                  "a fault", 1, 100000),
+    ParameterSpec("transfer_time_s", 0.1, "Bumpless transfer duration on a law change or recovery [s]; the "
+                  "transfer adds at most 2 force_limit_n sample_time_s / transfer_time_s per sample", 0.0, 5.0),
+    ParameterSpec("divergence_force_factor", 10.0, "An H-infinity state output |C x| beyond this times "
+                  "force_limit_n means its state diverged", 1.0, 1e6),
+    ParameterSpec("anti_windup", "auto", "Saturation handling of the H-infinity state: conditioned (Hanus), observer "
+                  "(Kalman-gain observer form), none, or auto (conditioned if the file allows it, else observer)", choices=ANTI_WINDUP_MODES),
+    ParameterSpec("rho_min", 0.1, "Schedule: rho1 near a travel bound (deflection control)", 0.0, 10.0),
+    ParameterSpec("rho_max", 0.9, "Schedule: rho1 far from the bounds (comfort)", 0.0, 10.0),
+    ParameterSpec("schedule_comfort_fraction", 0.3, "Schedule: |z_def| / bound on its side at and below which "
+                  "rho1 = rho_max", 0.0, 1.0),
+    ParameterSpec("schedule_limit_fraction", 0.7, "Schedule: |z_def| / bound on its side at and above which "
+                  "rho1 = rho_min", 0.0, 1.0),
+    ParameterSpec("rho_attack_time_constant_s", 0.0, "Schedule filter time constant toward rho_min [s] (0: none)",
+                  0.0, 10.0),
+    ParameterSpec("rho_release_time_constant_s", 0.0, "Schedule filter time constant back toward rho_max [s] "
+                  "(0: none)", 0.0, 10.0),
+    ParameterSpec("rho_rate_limit_per_s", 0.0, "Schedule rate limit |d rho1/dt| [1/s] (0: none)", 0.0, 1e4),
+    ParameterSpec("passive_damper", "linear", "Passive strategy: linear damper or the nonlinear damper table",
+                  choices=("linear", "table")),
+    ParameterSpec("passive_damping_n_s_m", 1500.0, "Passive strategy, linear: damping c [N s/m]", 0.0, 1e5),
+    ParameterSpec("damper_table_file", "config/plant/suspension_tables.yaml",
+                  "Passive strategy, table: suspension tables YAML (its damper curve is used)"),
+    ParameterSpec("skyhook_file", "config/controllers/skyhook.yaml", "Skyhook strategy: tuned parameters (YAML)"),
+    ParameterSpec("velocity_estimator_time_constant_s", 1.0, "Skyhook: time constant of the leaky integrator "
+                  "estimating the chassis velocity from its acceleration [s]", 0.01, 100.0),
+)
+
+SPECS: dict[str, ParameterSpec] = {spec.name: spec for spec in PARAMETERS}
+
+
+def default_values() -> dict[str, Any]:
+    """Every parameter at its default."""
+    return {spec.name: spec.default for spec in PARAMETERS}
+
+
+def check_value(spec: ParameterSpec, value: Any) -> Optional[str]:
+    """Why ``value`` is not acceptable for ``spec`` (None when it is)."""
+    default = spec.default
+    if isinstance(default, bool):
+        ok = isinstance(value, bool)
+    elif isinstance(default, int):
+        ok = isinstance(value, int) and not isinstance(value, bool)
+    elif isinstance(default, float):
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+    else:
+        ok = isinstance(value, str)
+    if not ok:
+        return f"expected a {type(default).__name__}, got {value!r}"
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        if not math.isfinite(value):
+            return f"must be finite, got {value}"
+        if spec.low is not None and not spec.low <= value <= spec.high:
+            return f"{value} is outside [{spec.low}, {spec.high}]"
+    if spec.choices and value not in spec.choices:
+        return f"{value!r} is not one of {', '.join(spec.choices)}"
+    return None
+
+
+@dataclass
+class ControllerSetup:
+    """What :func:`build_controller` makes of the parameter values.
+
+    Attributes
+    ----------
+    strategy : object
+        The strategy, fresh.
+    settings : RuntimeSettings
+        Limits and fault handling.
+    vehicle : VehicleParameters
+    controller_file : str
+        The vertex-controller file in use ("" for passive and skyhook).
+    notes : list of str
+        Choices made (e.g. the anti-windup mode picked by ``auto``), for the log.
+    """
+
+    strategy: object
+    settings: RuntimeSettings
+    vehicle: VehicleParameters
+    controller_file: str = ""
+    notes: list[str] = field(default_factory=list)
+
+
+def _resolve(path: str, base_dir: Optional[Path]) -> Path:
+    candidate = Path(path).expanduser()
+    if not candidate.is_absolute() and base_dir is not None and not candidate.exists():
+        candidate = base_dir / candidate
+    return candidate
+
+
+def build_controller(values: Mapping[str, Any], base_dir: Optional[Path] = None,
+                     vehicle: Optional[VehicleParameters] = None,
+                     skyhook_law_factory: Optional[Callable[[Path], Callable[[float, float], float]]] = None,
+                     ) -> ControllerSetup:
+    """Check the parameter values and build the strategy and the runtime settings.
+
+    Parameters
+    ----------
+    values : Mapping
+        Parameter name -> value (missing ones take their default).
+    base_dir : Path, optional
+        Folder that relative file paths are also tried against (the repository root),
+        after the working directory.
+    vehicle : VehicleParameters, optional
+        Already loaded vehicle (otherwise ``vehicle_file`` is read).
+    skyhook_law_factory : callable, optional
+        ``path -> law(sprung_velocity_m_s, deflection_rate_m_s)``; default: the design's
+        skyhook module.
+
+    Raises
+    ------
+    SetupError
+        Naming the parameter or the file, and the problem.
+    """
+    merged = default_values()
+    for name, value in values.items():
+        if name not in SPECS:
+            raise SetupError(f"parameter '{name}'", "unknown parameter")
+        merged[name] = value
+    for name, value in merged.items():
+        problem = check_value(SPECS[name], value)
+        if problem:
+            raise SetupError(f"parameter '{name}'", problem)
+    v = merged
+    if vehicle is None:
+        try:
+            vehicle = load_vehicle(_resolve(v["vehicle_file"], base_dir))
+        except ConfigError as exc:
+            raise SetupError(f"parameter 'vehicle_file' ({exc.source})", f"field '{exc.field}': {exc.problem}") from exc
+    dt = float(v["sample_time_s"])
+    settings = RuntimeSettings(
+        sample_time_s=dt, force_limit_n=float(v["force_limit_n"]),
+        failsafe_damping_n_s_m=float(v["failsafe_damping_n_s_m"]),
+        deflection_min_m=vehicle.deflection_min_m, deflection_max_m=vehicle.deflection_max_m,
+        deflection_margin_m=float(v["deflection_margin_m"]),
+        max_deflection_rate_m_s=float(v["max_deflection_rate_m_s"]),
+        max_sprung_accel_m_s2=float(v["max_sprung_accel_m_s2"]),
+        recovery_samples=int(v["recovery_samples"]), transfer_time_s=float(v["transfer_time_s"]))
+    try:
+        settings.validate()
+    except ValueError as exc:
+        raise SetupError("parameters", str(exc)) from exc
+    setup = ControllerSetup(strategy=None, settings=settings, vehicle=vehicle)
+    name = v["strategy"]
+    if name == "passive":
+        damper = None
+        if v["passive_damper"] == "table":
+            from quarter_car_sim.tables import load_suspension_tables
+            path = _resolve(v["damper_table_file"], base_dir)
+            try:
+                damper = load_suspension_tables(path).damper_force_n
+            except ConfigError as exc:
+                raise SetupError(f"parameter 'damper_table_file' ({exc.source})",
+                                 f"field '{exc.field}': {exc.problem}") from exc
+        setup.strategy = PassiveStrategy(float(v["passive_damping_n_s_m"]), damper)
+    elif name == "skyhook":
+        path = _resolve(v["skyhook_file"], base_dir)
+        factory = skyhook_law_factory or _design_skyhook_law
+        try:
+            law = factory(path)
+        except (ConfigError, ValueError, OSError) as exc:
+            raise SetupError(f"parameter 'skyhook_file' ({path})", str(exc)) from exc
+        setup.strategy = SkyhookStrategy(law, LeakyIntegrator(float(v["velocity_estimator_time_constant_s"]), dt))
+    else:
+        setup.strategy = _build_hinf(v, name, base_dir, settings, setup)
+    return setup
+
+
+def _build_hinf(v: Mapping[str, Any], name: str, base_dir: Optional[Path], settings: RuntimeSettings,
+                setup: ControllerSetup) -> HinfStrategy:
+    from suspension_control.design.controller_file import ControllerFileError, load_vertex_controllers
+
+    if not v["controller_file"]:
+        raise SetupError("parameter 'controller_file'", f"strategy '{name}' needs a vertex-controller file")
+    path = _resolve(v["controller_file"], base_dir)
+    try:
+        vertex_set = load_vertex_controllers(path)
+    except ControllerFileError as exc:
+        raise SetupError(f"controller file {exc.path}", f"field '{exc.field}': {exc.problem}") from exc
+    source = f"controller file {path}"
+    if name == "lti" and vertex_set.n_params != 0:
+        raise SetupError(source, f"strategy 'lti' needs a one-vertex file, this one has {len(vertex_set.vertices)} "
+                                 f"vertices over {', '.join(vertex_set.parameter_names)}")
+    if name == "lpv" and tuple(vertex_set.parameter_names) != ("rho1",):
+        raise SetupError(source, f"strategy 'lpv' needs a file scheduled by rho1, this one has parameters "
+                                 f"{list(vertex_set.parameter_names)}")
+    if not math.isclose(vertex_set.sample_time_s, settings.sample_time_s, rel_tol=1e-9):
+        raise SetupError(source, f"field 'sample_time_s': {vertex_set.sample_time_s} s differs from the node's "
+                                 f"sample_time_s {settings.sample_time_s} s")
+    scheduler = None
+    if name == "lpv":
+        schedule = ScheduleSettings(
+            rho_min=float(v["rho_min"]), rho_max=float(v["rho_max"]),
+            deflection_min_m=settings.deflection_min_m, deflection_max_m=settings.deflection_max_m,
+            comfort_fraction=float(v["schedule_comfort_fraction"]), limit_fraction=float(v["schedule_limit_fraction"]),
+            attack_time_constant_s=float(v["rho_attack_time_constant_s"]),
+            release_time_constant_s=float(v["rho_release_time_constant_s"]),
+            rate_limit_per_s=float(v["rho_rate_limit_per_s"]))
+        try:
+            scheduler = DeflectionScheduler(schedule, settings.sample_time_s)
+        except ValueError as exc:
+            raise SetupError("schedule parameters", str(exc)) from exc
+    try:
+        strategy = HinfStrategy(vertex_set, scheduler, v["anti_windup"],
+                                divergence_force_n=float(v["divergence_force_factor"]) * settings.force_limit_n)
+    except ValueError as exc:
+        raise SetupError(source + " with anti_windup " + repr(v["anti_windup"]), str(exc)) from exc
+    setup.notes.append(strategy.anti_windup_note)
+    setup.controller_file = str(path)
+    return strategy
+
+
+def _design_skyhook_law(path: Path) -> Callable[[float, float], float]:
+    """``suspension_control.design.skyhook.skyhook_force`` with the tuned parameters of ``path``."""
+    from suspension_control.design.skyhook import load_skyhook_parameters, skyhook_force
+
+    alpha, c_sky_n_s_per_m = load_skyhook_parameters(path)
+
+    def law(chassis_velocity_m_s: float, deflection_rate_m_s: float) -> float:
+        return skyhook_force(chassis_velocity_m_s, deflection_rate_m_s, alpha, c_sky_n_s_per_m)
+
+    return law

@@ -1,0 +1,124 @@
+"""controller_node against the real 2-DOF plant node, in lockstep, over a 5 cm bump.
+
+Three processes' worth of ROS graph: the plant node and the controller node as
+subprocesses, and this test process listening to both topics.
+"""
+from __future__ import annotations
+
+import math
+import re
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+class Listener:
+    """Records every ForceCommand and PlantMeasurement by sequence number.
+
+    A thread takes the serialized samples straight from the two subscriptions (no
+    executor, no deserialization while the run goes at ~3,000 steps/s: an executor
+    callback per sample could not keep up on a loaded machine); :meth:`close` decodes them.
+    """
+
+    def __init__(self, context) -> None:
+        import rclpy
+        from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+        from suspension_msgs.msg import ForceCommand, PlantMeasurement
+
+        self.node = rclpy.create_node("listener", context=context)
+        qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=1000)
+        self.command_sub = self.node.create_subscription(ForceCommand, "/suspension/force_command",
+                                                         lambda _m: None, qos, raw=True)
+        self.measurement_sub = self.node.create_subscription(PlantMeasurement, "/suspension/measurement",
+                                                             lambda _m: None, qos, raw=True)
+        self._raw: dict[str, list[bytes]] = {"command": [], "measurement": []}
+        self.commands: dict[int, object] = {}
+        self.measurements: dict[int, object] = {}
+        self._running = True
+        self._thread = threading.Thread(target=self._poll, daemon=True)
+        self._thread.start()
+
+    def _poll(self) -> None:
+        pairs = (("command", self.command_sub), ("measurement", self.measurement_sub))
+        while self._running:
+            took = False
+            for key, sub in pairs:
+                while True:
+                    taken = sub.handle.take_message(sub.msg_type, True)
+                    if taken is None:
+                        break
+                    self._raw[key].append(taken[0])
+                    took = True
+            if not took:
+                time.sleep(0.0002)
+
+    def close(self) -> None:
+        """Stop taking, decode what was received."""
+        from rclpy.serialization import deserialize_message
+
+        if self._running:
+            self._running = False
+            self._thread.join(2.0)
+            for data in self._raw["command"]:
+                msg = deserialize_message(data, self.command_sub.msg_type)
+                self.commands[msg.measurement_sequence] = msg
+            for data in self._raw["measurement"]:
+                msg = deserialize_message(data, self.measurement_sub.msg_type)
+                self.measurements[msg.sequence] = msg
+            self.node.destroy_node()
+
+
+@pytest.fixture
+def listener(rclpy_context):
+    node = Listener(rclpy_context)
+    yield node
+    node.close()
+
+
+def test_lpv_against_the_two_dof_plant_schedules_on_the_bump(start_process, listener) -> None:
+    controller = start_process(["ros2", "run", "suspension_control", "controller_node", "--ros-args",
+                                "--params-file", str(REPO / "config/controller/lpv.yaml"), "-p", "mode:=lockstep"])
+    deadline = time.monotonic() + 30.0
+    while listener.command_sub.get_publisher_count() < 1:  # matched: no command can be missed
+        assert time.monotonic() < deadline and controller.proc.poll() is None, controller.output()
+        time.sleep(0.05)
+    plant = start_process(["ros2", "run", "quarter_car_sim", "plant_node", "--ros-args",
+                           "--params-file", str(REPO / "config/plant/plant_two_dof.yaml"),
+                           "-p", f"scenario_file:={REPO / 'config/scenarios/bump.yaml'}",
+                           "-p", "wait_for_subscribers:=2"])  # the controller and this listener
+    assert plant.wait(timeout=120) == 0, plant.output()
+    summary = plant.output()
+    assert re.search(r"\btimeouts=0\b", summary), summary        # every step answered in time
+    assert re.search(r"\bmeasurements=4001\b", summary), summary
+    time.sleep(0.5)
+    assert controller.proc.poll() is None, controller.output()
+    listener.close()
+    commands = listener.commands
+    # Every measurement answered, with its own sequence number (and seen by this listener).
+    assert sorted(commands) == list(range(4001)) and sorted(listener.measurements) == list(range(4001))
+    for k, cmd in commands.items():
+        assert cmd.header.stamp.sec * 1_000_000_000 + cmd.header.stamp.nanosec == k * 1_000_000
+        assert not cmd.failsafe and math.isclose(sum(cmd.vertex_weights), 1.0)
+    rho = {k: cmd.rho for k, cmd in commands.items()}
+    before = [rho[k] for k in range(0, 1000) if k in rho]          # bump starts at t = 1 s
+    during = [rho[k] for k in range(1000, 1300) if k in rho]
+    after = [rho[k] for k in range(3500, 4001) if k in rho]
+    assert min(before) == pytest.approx(0.9)                      # comfort on the flat road
+    assert min(during) < 0.5                                      # toward deflection control on the bump
+    assert min(after) > 0.85                                      # back to comfort afterwards
+    # rho follows the measured deflection: the schedule of lpv.yaml (immediate toward rho_min, a
+    # 0.2 s release back) is never above the unfiltered schedule and equals it when that one falls.
+    from suspension_control.runtime.scheduling import ScheduleSettings, rho_from_deflection
+    settings = ScheduleSettings(rho_min=0.1, rho_max=0.9, deflection_min_m=-0.09, deflection_max_m=0.05,
+                                comfort_fraction=0.3, limit_fraction=0.7)
+    both = sorted(k for k in rho if k in listener.measurements)
+    target = {k: rho_from_deflection(listener.measurements[k].deflection_m, settings) for k in both}
+    assert all(rho[k] <= target[k] + 1e-9 for k in both)
+    first_drop = next(k for k in both if target[k] < 0.9)
+    assert rho[first_drop] == pytest.approx(target[first_drop])

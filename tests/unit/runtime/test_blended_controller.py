@@ -1,0 +1,180 @@
+"""The blended discrete controller: blend = vertex at a vertex, saturation conditioning."""
+import numpy as np
+import pytest
+
+from suspension_control.runtime.blended_controller import BlendedController, conditioning_check
+from suspension_control.runtime.scheduling import DeflectionScheduler, ScheduleSettings
+from suspension_control.runtime.strategies import HinfStrategy
+from suspension_control.design.polytope import polytope_weights
+
+
+def reference_response(matrices, inputs):
+    """x[k+1] = A x + B y, u = C x + D y with numpy matrices (the textbook form)."""
+    x = np.zeros((matrices.A.shape[0], 1))
+    out = []
+    for y in inputs:
+        out.append(float((matrices.C @ x + matrices.D * y)[0, 0]))
+        x = matrices.A @ x + matrices.B * y
+    return np.array(out)
+
+
+def road_like_inputs(n: int = 400) -> np.ndarray:
+    t = np.arange(n) * 1e-3
+    return 0.02 * np.sin(2 * np.pi * 3 * t) + 0.01 * np.sign(np.sin(2 * np.pi * 11 * t))
+
+
+@pytest.mark.parametrize("vertex", [0, 1])
+def test_lpv_blend_frozen_at_a_vertex_equals_that_vertex_lti_controller(vertex_set_factory, vertex: int) -> None:
+    vertex_set = vertex_set_factory([20000.0, 5000.0])
+    rho = float(vertex_set.bounds[0, vertex])
+    settings = ScheduleSettings(rho_min=0.1, rho_max=0.9, comfort_fraction=0.3, limit_fraction=0.7)
+    strategy = HinfStrategy(vertex_set, DeflectionScheduler(settings, 1e-3), anti_windup="none",
+                            divergence_force_n=1e9)
+    inputs = road_like_inputs()
+    alpha = polytope_weights(np.array([rho]), vertex_set.bounds)
+    controller = BlendedController(vertex_set, anti_windup="none")
+    blended = []
+    for y in inputs:
+        blended.append(controller.output(alpha, y))
+        controller.commit(blended[-1], blended[-1])
+    expected = reference_response(vertex_set.vertices[vertex].discrete, inputs)
+    np.testing.assert_allclose(blended, expected, rtol=1e-12, atol=1e-9)
+    assert np.ptp(expected) > 50.0  # a real response, not zeros
+    # The strategy's own alpha (affine form of the polytope formula) agrees with the design's.
+    for r in np.linspace(0.1, 0.9, 17):
+        np.testing.assert_allclose(strategy.alpha_of(r), polytope_weights(np.array([r]), vertex_set.bounds),
+                                   atol=1e-15)
+
+
+def test_blend_is_the_alpha_combination_of_the_vertex_matrices(vertex_set_factory) -> None:
+    vertex_set = vertex_set_factory([20000.0, 5000.0])
+    alpha = np.array([0.25, 0.75])
+    mats = [v.discrete for v in vertex_set.vertices]
+    from types import SimpleNamespace
+    blend = SimpleNamespace(**{m: sum(a * getattr(v, m) for a, v in zip(alpha, mats)) for m in "ABCD"})
+    controller = BlendedController(vertex_set, anti_windup="none")
+    inputs = road_like_inputs()
+    got = []
+    for y in inputs:
+        got.append(controller.output(alpha, y))
+        controller.commit(got[-1], got[-1])
+    np.testing.assert_allclose(got, reference_response(blend, inputs), rtol=1e-12, atol=1e-9)
+
+
+def test_lti_strategy_matches_the_single_vertex(vertex_set_factory) -> None:
+    vertex_set = vertex_set_factory([20000.0])
+    strategy = HinfStrategy(vertex_set, None, anti_windup="none", divergence_force_n=1e9)
+    inputs = road_like_inputs()
+    forces = []
+    for y in inputs:
+        forces.append(strategy.compute(y, 0.1, 0.0))
+        strategy.commit(forces[-1])
+    expected = reference_response(vertex_set.vertices[0].discrete, inputs) - 1500.0 * 0.1
+    np.testing.assert_allclose(forces, expected, rtol=1e-12, atol=1e-9)
+    assert strategy.alpha == [1.0] and np.isnan(strategy.rho)
+
+
+def test_conditioned_state_reproduces_the_applied_output(vertex_set_factory) -> None:
+    """After a clipped sample the state is the one the realizable input y_r would give."""
+    vertex_set = vertex_set_factory([300.0])  # minimum phase: gain below the direct term
+    assert conditioning_check(vertex_set) == ""
+    d = vertex_set.vertices[0].discrete
+    controller = BlendedController(vertex_set, anti_windup="conditioned")
+    alpha = np.ones(1)
+    for y in road_like_inputs(50):
+        u = controller.output(alpha, y)
+        controller.commit(u, u)
+    x = controller.state.reshape(-1, 1)
+    y = 0.05
+    u = controller.output(alpha, y)
+    applied = u * 0.3
+    controller.commit(applied, u)
+    y_r = (applied - float((d.C @ x)[0, 0])) / float(d.D[0, 0])
+    np.testing.assert_allclose(controller.state, (d.A @ x + d.B * y_r).ravel(), rtol=1e-10, atol=1e-12)
+    # Unconditioned: the state follows the true measurement.
+    plain = BlendedController(vertex_set, anti_windup="none")
+    plain.set_state(x.ravel())
+    u2 = plain.output(alpha, y)
+    plain.commit(applied, u2)
+    np.testing.assert_allclose(plain.state, (d.A @ x + d.B * y).ravel(), rtol=1e-12)
+
+
+def test_conditioning_check_refuses_unsuitable_controllers(vertex_set_factory) -> None:
+    assert "strictly proper" in conditioning_check(vertex_set_factory([20000.0], direct_n_m=0.0))
+    # Zeros of 500 (s/w + 1)^6 + 20000 are in the right half plane: conditioning would be unstable.
+    assert "unstable" in conditioning_check(vertex_set_factory([20000.0]))
+
+
+def test_non_finite_state_is_reported(vertex_set_factory) -> None:
+    controller = BlendedController(vertex_set_factory([20000.0]), anti_windup="none")
+    controller.set_state([np.nan] * controller.order)
+    u = controller.output(np.ones(1), 0.01)
+    assert np.isnan(u) and controller.commit(u, u) is False
+    controller.reset()
+    assert np.all(controller.state == 0.0)
+
+
+def saturated_mismatch(vertex_set, mode: str, limit_n: float, samples: int = 400) -> tuple[list, list]:
+    """Run a controller on a deflection step with its force clipped; return requested and applied u_hinf."""
+    from suspension_control.runtime.blended_controller import choose_anti_windup
+    used, gains, _ = choose_anti_windup(vertex_set, mode)
+    controller = BlendedController(vertex_set, used, gains)
+    alpha = np.full(len(vertex_set.vertices), 1.0 / len(vertex_set.vertices))
+    requested, applied = [], []
+    for _ in range(samples):
+        u = controller.output(alpha, 0.04)
+        clipped = float(np.clip(u, -limit_n, limit_n))
+        controller.commit(clipped, u)
+        requested.append(u)
+        applied.append(clipped)
+    return requested, applied
+
+
+def test_observer_anti_windup_on_the_shipped_lpv_controllers_keeps_the_state_consistent() -> None:
+    """The observer form on the design's own LPV file: auto's choice, and the steady-state mismatch it leaves."""
+    from pathlib import Path
+    from suspension_control.design.controller_file import load_vertex_controllers
+    from suspension_control.runtime.blended_controller import choose_anti_windup, observer_gains
+    vertex_set = load_vertex_controllers(Path(__file__).resolve().parents[3] / "config/controllers/lpv.yaml")
+    hanus_reason = conditioning_check(vertex_set)
+    mode, _, note = choose_anti_windup(vertex_set, "auto")
+    assert mode == ("observer" if hanus_reason else "conditioned")
+    if hanus_reason:  # the shipped designs so far: non-minimum phase
+        assert "Hanus not applicable" in note
+        with pytest.raises(ValueError, match="conditioned"):
+            choose_anti_windup(vertex_set, "conditioned")
+    _, gains, _ = choose_anti_windup(vertex_set, "observer")
+    samples = 6000  # long enough for the slowest controller pole (|z| ~ 0.994) to settle
+    requested_none, applied = saturated_mismatch(vertex_set, "none", 300.0, samples)
+    requested_obs, applied_obs = saturated_mismatch(vertex_set, "observer", 300.0, samples)
+    assert abs(requested_none[-1]) > 300.0  # the bound is really hit, and stays hit
+    mismatch_none = requested_none[-1] - applied[-1]
+    mismatch_obs = requested_obs[-1] - applied_obs[-1]
+    # Steady state under a clipped force: the correction divides the mismatch by
+    # 1 + C (I - A)^-1 L of the blended controller (alpha = [0.5, 0.5] here).
+    mats = {m: sum(0.5 * np.asarray(getattr(v.discrete, m)) for v in vertex_set.vertices) for m in "AC"}
+    gain = (0.5 * gains[0] + 0.5 * gains[1]).reshape(-1, 1)
+    factor = 1.0 + float((mats["C"] @ np.linalg.solve(np.eye(len(gain)) - mats["A"], gain))[0, 0])
+    assert factor > 1.0
+    assert mismatch_obs == pytest.approx(mismatch_none / factor, rel=1e-3)
+    # Unsaturated, the three modes are the same controller.
+    assert saturated_mismatch(vertex_set, "observer", 1e9)[0] == pytest.approx(
+        saturated_mismatch(vertex_set, "none", 1e9)[0], rel=1e-12)
+
+
+@pytest.mark.parametrize("vertex", [0, 1])
+def test_shipped_lpv_blend_at_a_vertex_equals_that_vertex_controller(vertex: int) -> None:
+    """The design's own LPV file: alpha of a vertex reproduces that vertex's discrete controller."""
+    from pathlib import Path
+    from suspension_control.design.controller_file import load_vertex_controllers
+    vertex_set = load_vertex_controllers(Path(__file__).resolve().parents[3] / "config/controllers/lpv.yaml")
+    alpha = polytope_weights(np.array([vertex_set.bounds[0, vertex]]), vertex_set.bounds)
+    controller = BlendedController(vertex_set, "none")
+    inputs = road_like_inputs()
+    got = []
+    for y in inputs:
+        got.append(controller.output(alpha, y))
+        controller.commit(got[-1], got[-1])
+    expected = reference_response(vertex_set.vertices[vertex].discrete, inputs)
+    np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-9 * np.abs(expected).max())
+    assert np.abs(expected).max() > 10.0

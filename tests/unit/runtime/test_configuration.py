@@ -1,0 +1,106 @@
+"""Parameters -> strategy: the shipped YAML files, and refusals that name the problem."""
+import math
+from pathlib import Path
+
+import pytest
+import yaml
+
+from suspension_control.runtime.configuration import PARAMETERS, SPECS, SetupError, build_controller, check_value
+from suspension_control.runtime.strategies import HinfStrategy, LeakyIntegrator, PassiveStrategy, SkyhookStrategy
+
+REPO = Path(__file__).resolve().parents[3]
+STRATEGY_FILES = {"passive": PassiveStrategy, "skyhook": SkyhookStrategy, "lti_comfort": HinfStrategy,
+                  "lti_roadholding": HinfStrategy, "lpv": HinfStrategy}
+
+
+def params_of(name: str) -> dict:
+    data = yaml.safe_load((REPO / "config" / "controller" / f"{name}.yaml").read_text())
+    return data["controller_node"]["ros__parameters"]
+
+
+@pytest.mark.parametrize("name", sorted(STRATEGY_FILES))
+def test_shipped_params_files_build(name: str) -> None:
+    values = params_of(name)
+    for key, value in values.items():   # types exactly as declared: ROS refuses 3000 for a double
+        assert key in SPECS, key
+        assert type(value) is type(SPECS[key].default), (key, value)
+        assert check_value(SPECS[key], value) is None, key
+    setup = build_controller(values, base_dir=REPO)
+    assert isinstance(setup.strategy, STRATEGY_FILES[name])
+    assert setup.settings.force_limit_n == 3000.0
+
+
+def test_every_parameter_has_a_description_and_numbers_a_range() -> None:
+    for spec in PARAMETERS:
+        assert spec.description
+        if isinstance(spec.default, (int, float)) and not isinstance(spec.default, bool):
+            assert spec.low is not None and spec.low <= spec.default <= spec.high, spec.name
+
+
+@pytest.mark.parametrize("values, words", [
+    ({"strategy": "lpv", "controller_file": "config/controllers/lti_comfort.yaml"}, ["lti_comfort.yaml", "rho1"]),
+    ({"strategy": "lti", "controller_file": "config/controllers/lpv.yaml"}, ["lpv.yaml", "one-vertex"]),
+    ({"strategy": "lti", "controller_file": "nowhere.yaml"}, ["nowhere.yaml", "cannot read"]),
+    ({"strategy": "lti", "controller_file": ""}, ["controller_file"]),
+    ({"strategy": "lti", "controller_file": "config/controllers/lpv.yaml", "sample_time_s": 0.002},
+     ["one-vertex"]),
+    ({"strategy": "lpv", "controller_file": "config/controllers/lpv.yaml", "sample_time_s": 0.002},
+     ["sample_time_s"]),
+    ({"strategy": "lpv", "controller_file": "config/controllers/lpv.yaml", "rho_min": 0.05}, ["outside", "rho1"]),
+    ({"force_limit_n": -1.0}, ["force_limit_n", "outside"]),
+    ({"strategy": "magic"}, ["strategy", "magic"]),
+    ({"no_such_parameter": 1}, ["no_such_parameter"]),
+    ({"strategy": "skyhook", "skyhook_file": "nowhere.yaml"}, ["skyhook_file", "nowhere.yaml"]),
+])
+def test_bad_values_are_refused_naming_the_problem(values: dict, words: list) -> None:
+    with pytest.raises(SetupError) as err:
+        build_controller(values, base_dir=REPO)
+    for word in words:
+        assert word in str(err.value), str(err.value)
+
+
+def test_corrupt_controller_file_names_file_and_field(tmp_path: Path) -> None:
+    text = (REPO / "config" / "controllers" / "lpv.yaml").read_text()
+    path = tmp_path / "edited.yaml"
+    path.write_text(text.replace("c0_n_s_per_m: 1500.0", "c0_n_s_per_m: 1400.0"))
+    with pytest.raises(SetupError) as err:
+        build_controller({"strategy": "lpv", "controller_file": str(path)}, base_dir=REPO)
+    assert "edited.yaml" in str(err.value) and "design_hash" in str(err.value)
+
+
+def test_passive_table_reproduces_the_damper_curve() -> None:
+    from quarter_car_sim.tables import load_suspension_tables
+    setup = build_controller({"strategy": "passive", "passive_damper": "table"}, base_dir=REPO)
+    tables = load_suspension_tables(REPO / "config" / "plant" / "suspension_tables.yaml")
+    for rate in (-1.2, -0.3, 0.0, 0.12, 0.8):
+        assert setup.strategy.compute(0.0, rate, 0.0) == pytest.approx(-tables.damper_force_n(rate))
+    assert setup.strategy.compute(0.0, 0.4, 0.0) > -1500.0 * 0.4  # rebound above the knee: softer than c
+
+
+def test_leaky_integrator_recovers_the_velocity_of_an_oscillation() -> None:
+    dt, tau, f = 1e-3, 1.0, 2.0
+    w = 2 * math.pi * f
+    estimator = LeakyIntegrator(tau, dt)
+    amplitude = 0.01
+    estimates, truth = [], []
+    for k in range(int(10.0 / dt)):
+        t = k * dt
+        estimates.append(estimator.update(-amplitude * w * w * math.sin(w * t)))
+        truth.append(amplitude * w * math.cos(w * t))
+    tail = slice(int(8.0 / dt), None)
+    ratio = max(abs(e) for e in estimates[tail]) / max(abs(v) for v in truth[tail])
+    expected = w * tau / math.hypot(1.0, w * tau)   # |j w tau / (1 + j w tau)|
+    assert ratio == pytest.approx(expected, rel=0.01)
+    assert abs(sum(estimates[tail]) / len(estimates[tail])) < 1e-3 * amplitude * w * 10  # no drift
+
+
+def test_skyhook_strategy_applies_the_design_law() -> None:
+    from suspension_control.design.skyhook import load_skyhook_parameters, skyhook_force
+    setup = build_controller({"strategy": "skyhook"}, base_dir=REPO)
+    alpha, c_sky = load_skyhook_parameters(REPO / "config" / "controllers" / "skyhook.yaml")
+    strategy = setup.strategy
+    reference = LeakyIntegrator(1.0, 1e-3)
+    for k in range(500):
+        accel, rate = math.sin(k * 0.01), 0.1 * math.cos(k * 0.02)
+        force = strategy.compute(0.0, rate, accel)
+        assert force == pytest.approx(skyhook_force(reference.update(accel), rate, alpha, c_sky))
