@@ -1,0 +1,186 @@
+"""Recording and analysis benchmarks (issue 6). Prints its figures.
+
+1. Messages per second the recorder node records without loss: a publisher process sends
+   3 topics (PlantMeasurement, ForceCommand and ControllerStatus, each at the rate; the
+   real status topic runs at 10 Hz, so this is harder than a run) for a few seconds at
+   increasing rates; the real recorder node (a subprocess, its
+   default parameters) records them; lost = published - recorded. Beside it, the same
+   machine's bare 1 ms sleep loop (docs: the VM is noisy), as the baseline.
+2. Analysis time of a 60 s run: a synthetic 60 s lockstep bag (written with the library),
+   then load + KPIs, and the whole ``analyze`` (figures, report), against the time to only
+   read the file.
+
+    source ros2_ws/env.sh && python bench/recording.py [--rates 1000 2000 4000] [--seconds 3]
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import random
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+RECORDER = REPO / "ros2_ws/install/suspension_control/lib/suspension_control/recorder"
+
+
+def publisher(rate_hz: float, seconds: float) -> None:
+    """Child mode: publish the three topics, print the counts."""
+    import rclpy
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    from suspension_msgs.msg import ControllerStatus, ForceCommand, PlantMeasurement
+
+    rclpy.init()
+    node = rclpy.create_node("bench_publisher")
+    qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=100)
+    pubs = [node.create_publisher(PlantMeasurement, "/suspension/measurement", qos),
+            node.create_publisher(ForceCommand, "/suspension/force_command", qos),
+            node.create_publisher(ControllerStatus, "/suspension/controller_status",
+                                  qos)]
+    deadline = time.monotonic() + 20.0
+    while any(p.get_subscription_count() < 1 for p in pubs) and time.monotonic() < deadline:
+        time.sleep(0.02)
+    time.sleep(0.5)
+    total = int(rate_hz * seconds)
+    per_tick = max(1, int(round(rate_hz / 1000.0)))  # 1 ms ticks, several messages per tick above 1 kHz
+    tick_s = per_tick / rate_hz
+    m, f, s = PlantMeasurement(), ForceCommand(), ControllerStatus()
+    s.strategy = "bench"
+    start = time.perf_counter()
+    sent = [0, 0, 0]
+    k = 0
+    while k < total:
+        target = start + (k // per_tick) * tick_s
+        while time.perf_counter() < target:
+            time.sleep(0.0001)
+        for _ in range(per_tick):
+            m.sequence = k
+            m.header.stamp.sec, m.header.stamp.nanosec = k // 1000, (k % 1000) * 1_000_000
+            pubs[0].publish(m)
+            f.measurement_sequence = k
+            pubs[1].publish(f)
+            sent[0] += 1
+            sent[1] += 1
+            s.updates = k
+            pubs[2].publish(s)
+            sent[2] += 1
+            k += 1
+    elapsed = time.perf_counter() - start
+    time.sleep(1.0)  # let the reliable transport deliver the tail
+    print(f"SENT {sent[0]} {sent[1]} {sent[2]} {elapsed:.3f}", flush=True)
+    node.destroy_node()
+    rclpy.shutdown()
+
+
+def bare_loop_overruns(seconds: float = 2.0) -> tuple[float, float]:
+    """p99 period [ms] and share of 1 ms periods over 1.5 ms of a plain sleep loop."""
+    periods = []
+    t0 = time.perf_counter()
+    last = t0
+    k = 1
+    while last - t0 < seconds:
+        target = t0 + k * 1e-3
+        while time.perf_counter() < target:
+            time.sleep(0.0002)
+        now = time.perf_counter()
+        periods.append(now - last)
+        last = now
+        k = int((now - t0) / 1e-3) + 1
+    p = np.asarray(periods) * 1e3
+    return float(np.percentile(p, 99)), float(np.mean(p > 1.5) * 100)
+
+
+def recorder_run(rate_hz: float, seconds: float, folder: Path, executor: str) -> tuple[list[int], list[int], float]:
+    env = dict(os.environ, ROS_DOMAIN_ID=str(random.randint(101, 200)), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env.pop("ROS_LOCALHOST_ONLY", None)
+    # Fast DDS domain ids above 232 overflow its ports; 101..200 keep clear of the test fixture's 1..100.
+    bag = folder / f"bench_{int(rate_hz)}.mcap"
+    rec = subprocess.Popen([str(RECORDER), "--ros-args", "--params-file", str(REPO / "config/recording/recorder.yaml"),
+                            "-p", f"output_path:={bag}", "-p", "overwrite:=true", "-p", "stop_after_idle_s:=1.5",
+                            "-p", f"executor:={executor}"],
+                           env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    pub = subprocess.run([sys.executable, __file__, "--publisher", str(rate_hz), str(seconds)], env=env,
+                         capture_output=True, text=True, timeout=seconds * 4 + 60)
+    try:
+        rec.wait(timeout=30)
+    except subprocess.TimeoutExpired:
+        rec.terminate()
+        rec.wait(timeout=10)
+    line = [ln for ln in pub.stdout.splitlines() if ln.startswith("SENT")]
+    if not line:
+        raise RuntimeError(f"publisher failed: {pub.stdout}\n{pub.stderr}")
+    _, a, b, c, elapsed = line[0].split()
+    sent = [int(a), int(b), int(c)]
+    from suspension_control.recording import read_bag
+
+    content = read_bag(bag)
+    got = [content.topics[t].message_count if t in content.topics else 0 for t in
+           ("/suspension/measurement", "/suspension/force_command", "/suspension/controller_status")]
+    return sent, got, float(elapsed)
+
+
+def analysis_timing(folder: Path) -> None:
+    from suspension_control.analysis import analyze_bags, compute_kpis, load_run
+    from suspension_control.analysis.synthetic import simulate_step, write_synthetic_bag
+    from suspension_control.recording import read_bag
+
+    bag = folder / "synthetic_60s.mcap"
+    t = time.perf_counter()
+    summary = write_synthetic_bag(bag, simulate_step(duration_s=60.0, step_time_s=5.0), overwrite=True)
+    write_s = time.perf_counter() - t
+    size_mb = bag.stat().st_size / 1e6
+    t = time.perf_counter()
+    read_bag(bag)
+    read_s = time.perf_counter() - t
+    t = time.perf_counter()
+    run = load_run(bag)
+    load_s = time.perf_counter() - t
+    t = time.perf_counter()
+    compute_kpis(run)
+    kpi_s = time.perf_counter() - t
+    t = time.perf_counter()
+    result = analyze_bags([bag], folder / "analysis")
+    full_s = time.perf_counter() - t
+    assert not result.errors, result.errors
+    print(f"\nanalysis of a 60 s run ({summary.message_count} messages, {size_mb:.1f} MB zstd MCAP; "
+          f"writing it took {write_s:.2f} s):")
+    print(f"  read file {read_s:.2f} s | load run (read + decode) {load_s:.2f} s | KPIs {kpi_s * 1e3:.1f} ms | "
+          f"whole analyze (figures, report) {full_s:.2f} s = {full_s / read_s:.1f} x the bare read")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--publisher", nargs=2, type=float, help=argparse.SUPPRESS)
+    parser.add_argument("--rates", nargs="+", type=float, default=[1000.0, 3000.0, 6000.0],
+                        help="messages per second on each of the three topics")
+    parser.add_argument("--seconds", type=float, default=3.0)
+    parser.add_argument("--skip-recorder", action="store_true")
+    args = parser.parse_args()
+    if args.publisher:
+        publisher(*args.publisher)
+        return
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        if not args.skip_recorder:
+            p99, over = bare_loop_overruns()
+            print(f"baseline: bare 1 ms sleep loop p99 period {p99:.2f} ms, {over:.1f} % periods > 1.5 ms")
+            print("recorder (real node, subprocess), 3 topics for %.0f s; executor 'events' (the default) "
+                  "against the baseline 'single' (SingleThreadedExecutor):" % args.seconds)
+            print("  executor  rate/topic [Hz]  total [msg/s]  sent (meas/cmd/status)  recorded              lost")
+            for rate in args.rates:
+                for executor in ("single", "events"):
+                    sent, got, elapsed = recorder_run(rate, args.seconds, folder, executor)
+                    lost = sum(sent) - sum(got)
+                    print(f"  {executor:8s}  {rate:15.0f}  {sum(sent) / elapsed:13.0f}  {'/'.join(map(str, sent)):22s}  "
+                          f"{'/'.join(map(str, got)):20s}  {lost} ({lost / sum(sent) * 100:.2f} %)", flush=True)
+        analysis_timing(folder)
+
+
+if __name__ == "__main__":
+    main()

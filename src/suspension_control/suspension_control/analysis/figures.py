@@ -1,0 +1,107 @@
+"""Figures of one or several runs on shared axes (matplotlib, Agg backend, PNG files).
+
+- ``time_series.png``: z_s, z_s'', z_def, rho and the actuator force of all runs, one
+  subplot each, shared time axis; the same five as individual PNGs.
+- ``psd.png``: Welch power spectral densities of z_s'' and z_def.
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Sequence
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
+import numpy as np  # noqa: E402
+from scipy import signal  # noqa: E402
+
+from .run_data import RunData  # noqa: E402
+
+# (file stem, y label, accessor)
+TIME_SERIES = (
+    ("sprung_height", "z_s [m]", lambda r: (r.time_s, r.sprung_height_m)),
+    ("sprung_accel", "z_s'' [m/s$^2$]", lambda r: (r.time_s, r.sprung_accel_m_s2)),
+    ("deflection", "z_def [m]", lambda r: (r.time_s, r.deflection_m)),
+    ("rho", "rho [-]", lambda r: (r.command_time_s, r.command_rho)),
+    ("force", "applied force [N]", lambda r: (r.time_s, r.applied_force_n)),
+)
+
+
+def _save(fig: plt.Figure, path: Path) -> Path:
+    # Written to a temporary name, then renamed: never a half-written PNG under the real name.
+    temporary = path.with_name(f".{path.name}.tmp")
+    fig.savefig(temporary, dpi=110, format="png")
+    plt.close(fig)
+    os.replace(temporary, path)
+    return path
+
+
+def _legend(ax: plt.Axes) -> None:
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc="best", fontsize="small")
+    else:  # e.g. rho of strategies without scheduling
+        ax.text(0.5, 0.5, "no data", transform=ax.transAxes, ha="center", va="center", color="grey")
+
+
+def _plot_series(ax: plt.Axes, runs: Sequence[RunData], accessor: object, ylabel: str) -> None:
+    for index, run in enumerate(runs):
+        t, y = accessor(run)  # type: ignore[operator]
+        if len(t) and np.any(np.isfinite(y)):
+            # One colour per run in every subplot, also when a run has no data in one of them.
+            ax.plot(t, y, label=run.label, linewidth=1.0, color=f"C{index % 10}")
+    if ylabel.startswith("z_def"):
+        for run in runs[:1]:
+            for bound in (run.travel_min_m, run.travel_max_m):
+                if bound.size:
+                    ax.axhline(float(bound[0]), color="grey", linestyle=":", linewidth=0.8)
+    ax.set_ylabel(ylabel)
+    ax.grid(True, alpha=0.3)
+
+
+def time_series_figures(runs: Sequence[RunData], output_dir: Path) -> list[Path]:
+    """The combined time-series figure and one PNG per signal; returns the files written."""
+    output_dir.mkdir(parents=True, exist_ok=True)
+    written = []
+    fig, axes = plt.subplots(len(TIME_SERIES), 1, sharex=True, figsize=(10, 12))
+    for ax, (_, ylabel, accessor) in zip(axes, TIME_SERIES):
+        _plot_series(ax, runs, accessor, ylabel)
+    _legend(axes[0])
+    axes[-1].set_xlabel("time [s]")
+    fig.tight_layout()
+    written.append(_save(fig, output_dir / "time_series.png"))
+    for stem, ylabel, accessor in TIME_SERIES:
+        fig, ax = plt.subplots(figsize=(10, 4))
+        _plot_series(ax, runs, accessor, ylabel)
+        ax.set_xlabel("time [s]")
+        _legend(ax)
+        fig.tight_layout()
+        written.append(_save(fig, output_dir / f"{stem}.png"))
+    return written
+
+
+def welch_psd(values: np.ndarray, fs_hz: float, segment_s: float = 4.0) -> tuple[np.ndarray, np.ndarray]:
+    """Welch PSD (Hann, 50 % overlap, ``segment_s`` segments, fewer samples if shorter)."""
+    values = np.asarray(values, dtype=float)
+    nperseg = int(min(values.size, max(16, round(segment_s * fs_hz))))
+    return signal.welch(values, fs=fs_hz, nperseg=nperseg)
+
+
+def psd_figure(runs: Sequence[RunData], output_dir: Path) -> Path:
+    """PSDs of z_s'' and z_def of every run, log-log."""
+    output_dir.mkdir(parents=True, exist_ok=True)
+    fig, axes = plt.subplots(2, 1, sharex=True, figsize=(10, 8))
+    for index, run in enumerate(runs):
+        fs = 1.0 / run.sample_time_s
+        for ax, values in zip(axes, (run.sprung_accel_m_s2, run.deflection_m)):
+            f, p = welch_psd(values, fs)
+            ax.loglog(f[1:], p[1:], label=run.label, linewidth=1.0, color=f"C{index % 10}")
+    axes[0].set_ylabel("PSD z_s'' [(m/s$^2$)$^2$/Hz]")
+    axes[1].set_ylabel("PSD z_def [m$^2$/Hz]")
+    axes[1].set_xlabel("frequency [Hz]")
+    for ax in axes:
+        ax.grid(True, which="both", alpha=0.3)
+    _legend(axes[0])
+    fig.tight_layout()
+    return _save(fig, output_dir / "psd.png")

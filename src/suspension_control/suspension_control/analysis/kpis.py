@@ -1,0 +1,164 @@
+"""Key performance indicators of a run: comfort, travel, road holding, actuator effort.
+
+Definitions (all SI):
+
+- ``rms_accel_m_s2``, ``peak_accel_m_s2``: RMS and peak |z_s''| over the run.
+- ``wk_rms_accel_m_s2``: a_w, RMS of the ISO 2631-1 Wk-weighted z_s'' (:mod:`.iso2631`).
+- ``peak_sprung_displacement_m``: peak |z_s - z_s(0)|; ``sprung_overshoot_m``: how far
+  z_s goes beyond its final value, against the direction of the step (0 if it never does).
+- ``settling_time_s``: from the step to the last time |z_s - z_final| exceeds the band
+  ``settling_fraction * |z_final - z_s(step)|`` (z_final: mean over the last
+  ``final_window_s``); NaN when z_s is still outside the band at the end.
+- ``peak_abs_deflection_m``: peak |z_def|; ``end_stop_time_s``: time with the plant's
+  FLAG_END_STOP set or z_def at or beyond a travel bound.
+- ``tire_force_std_ratio``: std(F_tire) / F_static; ``tire_force_peak_ratio``: peak
+  |F_tire - F_static| / F_static; F_static is the median tire force before the step
+  (the static load (m_s + m_us) g); ``contact_loss_time_s``: time without contact.
+- ``rms_actuator_force_n``: RMS of the applied force. ``mean_abs_actuator_power_w``:
+  mean |F z_def'|; ``mean_actuator_power_w``: mean F z_def'. Sign: F > 0 pushes the
+  chassis up and the wheel down and z_def' > 0 is extension, so F z_def' > 0 is power the
+  actuator puts into the car and F z_def' < 0 power it absorbs (a damper: always < 0).
+
+Plain numpy, no ROS import.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from .iso2631 import wk_weighted_rms
+from .run_data import FLAG_END_STOP, RunData
+
+STEP_DETECTION_THRESHOLD_M = 1e-4
+
+
+@dataclass(frozen=True)
+class RunKpis:
+    """KPIs of one run (see the module docstring for the definitions)."""
+
+    label: str
+    duration_s: float
+    samples: int
+    step_time_s: float
+    rms_accel_m_s2: float
+    peak_accel_m_s2: float
+    wk_rms_accel_m_s2: float
+    peak_sprung_displacement_m: float
+    sprung_overshoot_m: float
+    settling_time_s: float
+    peak_abs_deflection_m: float
+    end_stop_time_s: float
+    tire_force_std_ratio: float
+    tire_force_peak_ratio: float
+    contact_loss_time_s: float
+    rms_actuator_force_n: float
+    mean_abs_actuator_power_w: float
+    mean_actuator_power_w: float
+
+    def as_dict(self) -> dict[str, Any]:
+        """Field name to value."""
+        return asdict(self)
+
+
+def rms(values: np.ndarray) -> float:
+    """Root mean square (NaN for an empty array)."""
+    values = np.asarray(values, dtype=float)
+    return float(np.sqrt(np.mean(values ** 2))) if values.size else float("nan")
+
+
+def detect_step_time(time_s: np.ndarray, road_height_m: np.ndarray,
+                     threshold_m: float = STEP_DETECTION_THRESHOLD_M) -> float:
+    """First time the road height differs from its initial value by more than ``threshold_m``
+    (NaN if it never does)."""
+    if road_height_m.size == 0:
+        return float("nan")
+    moved = np.flatnonzero(np.abs(road_height_m - road_height_m[0]) > threshold_m)
+    return float(time_s[moved[0]]) if moved.size else float("nan")
+
+
+def settling_time(time_s: np.ndarray, values: np.ndarray, start_time_s: float, *,
+                  settling_fraction: float = 0.05, final_window_s: float = 0.5) -> float:
+    """Time from ``start_time_s`` until ``values`` stays within the settling band.
+
+    The final value is the mean over the last ``final_window_s``; the band is
+    ``settling_fraction`` times the change from the value at ``start_time_s`` to the final
+    value (or, when that change is nil, times the largest excursion after the start).
+    Returns 0 when the signal never leaves the band and NaN when it is outside at the end.
+    """
+    time_s = np.asarray(time_s, dtype=float)
+    values = np.asarray(values, dtype=float)
+    if not 0.0 < settling_fraction < 1.0:
+        raise ValueError(f"settling_fraction must be in (0, 1), got {settling_fraction}")
+    after = time_s >= start_time_s
+    if not math.isfinite(start_time_s) or np.count_nonzero(after) < 2:
+        return float("nan")
+    final = float(np.mean(values[time_s >= time_s[-1] - final_window_s]))
+    initial = float(values[after][0])
+    error = np.abs(values[after] - final)
+    scale = abs(final - initial)
+    if scale < 1e-12:
+        scale = float(np.max(error))
+    band = settling_fraction * scale
+    outside = np.flatnonzero(error > band)
+    if outside.size == 0:
+        return 0.0
+    last = outside[-1]
+    t_after = time_s[after]
+    if last == t_after.size - 1:
+        return float("nan")
+    return float(t_after[last + 1] - start_time_s)
+
+
+def compute_kpis(run: RunData, *, step_time_s: float | None = None, settling_fraction: float = 0.05,
+                 final_window_s: float = 0.5) -> RunKpis:
+    """All KPIs of ``run``. The step time is taken from the road height unless given."""
+    t = run.time_s
+    if t.size < 2:
+        raise ValueError(f"{run.path}: run has {t.size} samples; at least 2 needed")
+    dt = run.sample_time_s
+    accel = run.sprung_accel_m_s2
+    step = detect_step_time(t, run.road_height_m) if step_time_s is None else float(step_time_s)
+    # Wk needs uniform samples: resample onto the median spacing (lockstep runs already are).
+    uniform_t = np.arange(t[0], t[-1] + 0.5 * dt, dt)
+    accel_uniform = np.interp(uniform_t, t, accel)
+    z_s = run.sprung_height_m
+    z_def = run.deflection_m
+    before = t < step if math.isfinite(step) else np.ones(t.shape, bool)
+    tire = run.tire_force_n
+    static_load = float(np.median(tire[before])) if np.count_nonzero(before) >= 10 else float(tire[0])
+    if static_load <= 0:
+        static_load = float("nan")
+    end_stop = ((run.flags & FLAG_END_STOP) != 0) | (z_def <= run.travel_min_m) | (z_def >= run.travel_max_m)
+    power = run.applied_force_n * run.deflection_rate_m_s
+
+    overshoot = 0.0
+    if math.isfinite(step) and np.any(t >= step):
+        final = float(np.mean(z_s[t >= t[-1] - final_window_s]))
+        initial = float(z_s[t >= step][0])
+        direction = np.sign(final - initial)
+        if direction != 0:
+            overshoot = max(0.0, float(np.max(direction * (z_s[t >= step] - final))))
+    return RunKpis(
+        label=run.label,
+        duration_s=float(t[-1] - t[0]),
+        samples=int(t.size),
+        step_time_s=step,
+        rms_accel_m_s2=rms(accel),
+        peak_accel_m_s2=float(np.max(np.abs(accel))),
+        wk_rms_accel_m_s2=wk_weighted_rms(accel_uniform, 1.0 / dt) if 1.0 / dt > 200.0 else float("nan"),
+        peak_sprung_displacement_m=float(np.max(np.abs(z_s - z_s[0]))),
+        sprung_overshoot_m=overshoot,
+        settling_time_s=settling_time(t, z_s, step, settling_fraction=settling_fraction,
+                                      final_window_s=final_window_s),
+        peak_abs_deflection_m=float(np.max(np.abs(z_def))),
+        end_stop_time_s=float(np.count_nonzero(end_stop) * dt),
+        tire_force_std_ratio=float(np.std(tire) / static_load),
+        tire_force_peak_ratio=float(np.max(np.abs(tire - static_load)) / static_load),
+        contact_loss_time_s=float(np.count_nonzero(~run.wheel_in_contact) * dt),
+        rms_actuator_force_n=rms(run.applied_force_n),
+        mean_abs_actuator_power_w=float(np.mean(np.abs(power))),
+        mean_actuator_power_w=float(np.mean(power)),
+    )

@@ -1,0 +1,150 @@
+"""KPI tables (Markdown, CSV) and the report folder of an analysis.
+
+:func:`analyze_bags` loads runs, computes their KPIs, writes ``kpis.csv``, ``kpis.md``,
+the figures and ``report.md`` into one folder and returns the KPIs.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import math
+import os
+import warnings
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Sequence
+
+from .figures import psd_figure, time_series_figures
+from .kpis import RunKpis, compute_kpis
+from .run_data import RunData, load_run
+
+# (field, column header, scale, format): the Markdown table shows friendlier units.
+COLUMNS = (
+    ("rms_accel_m_s2", "RMS z_s'' [m/s²]", 1.0, "{:.3f}"),
+    ("peak_accel_m_s2", "peak |z_s''| [m/s²]", 1.0, "{:.2f}"),
+    ("wk_rms_accel_m_s2", "a_w (Wk) [m/s²]", 1.0, "{:.3f}"),
+    ("peak_sprung_displacement_m", "peak |Δz_s| [mm]", 1e3, "{:.1f}"),
+    ("sprung_overshoot_m", "overshoot z_s [mm]", 1e3, "{:.1f}"),
+    ("settling_time_s", "settling [s]", 1.0, "{:.3f}"),
+    ("peak_abs_deflection_m", "peak |z_def| [mm]", 1e3, "{:.1f}"),
+    ("end_stop_time_s", "end stop [s]", 1.0, "{:.3f}"),
+    ("tire_force_std_ratio", "std F_t / F_static", 1.0, "{:.4f}"),
+    ("tire_force_peak_ratio", "peak ΔF_t / F_static", 1.0, "{:.3f}"),
+    ("contact_loss_time_s", "no contact [s]", 1.0, "{:.3f}"),
+    ("rms_actuator_force_n", "RMS force [N]", 1.0, "{:.1f}"),
+    ("mean_abs_actuator_power_w", "mean |P| [W]", 1.0, "{:.2f}"),
+)
+
+
+def _cell(value: float, scale: float, fmt: str) -> str:
+    return "n/a" if not math.isfinite(value) else fmt.format(value * scale)
+
+
+def kpi_table_markdown(kpis: Sequence[RunKpis]) -> str:
+    """One row per run, one column per KPI (Markdown)."""
+    # A "|" inside a cell would end it: escape the |x| of the headers.
+    header = "| run | " + " | ".join(c[1].replace("|", "\\|") for c in COLUMNS) + " |"
+    rule = "|---|" + "---:|" * len(COLUMNS)
+    rows = ["| " + k.label + " | " + " | ".join(_cell(getattr(k, f), s, fmt) for f, _, s, fmt in COLUMNS) + " |"
+            for k in kpis]
+    return "\n".join([header, rule, *rows]) + "\n"
+
+
+def kpi_table_csv(kpis: Sequence[RunKpis]) -> str:
+    """All KPI fields in SI units, one row per run (CSV)."""
+    names = [f.name for f in fields(RunKpis)]
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(names)
+    for k in kpis:
+        writer.writerow([getattr(k, n) if not isinstance(getattr(k, n), float) else repr(getattr(k, n))
+                         for n in names])
+    return out.getvalue()
+
+
+def kpi_table_text(kpis: Sequence[RunKpis]) -> str:
+    """A fixed-width table for a terminal (the main columns)."""
+    cols = [("run", None)] + [(c[1], c) for c in COLUMNS]
+    rows = [[k.label] + [_cell(getattr(k, c[0]), c[2], c[3]) for c in COLUMNS] for k in kpis]
+    widths = [max(len(name), *(len(r[i]) for r in rows)) for i, (name, _) in enumerate(cols)]
+    lines = ["  ".join(name.ljust(w) for (name, _), w in zip(cols, widths))]
+    lines += ["  ".join(cell.ljust(w) for cell, w in zip(r, widths)) for r in rows]
+    return "\n".join(lines)
+
+
+def _write_text(path: Path, text: str) -> None:
+    temporary = path.with_name(f".{path.name}.tmp")
+    temporary.write_text(text, encoding="utf-8")
+    os.replace(temporary, path)
+
+
+@dataclass
+class AnalysisResult:
+    """What :func:`analyze_bags` produced."""
+
+    output_dir: Path
+    runs: list[RunData] = field(default_factory=list)
+    kpis: list[RunKpis] = field(default_factory=list)
+    errors: list[str] = field(default_factory=list)
+    files: list[Path] = field(default_factory=list)
+
+
+def analyze_bags(paths: Sequence[str | Path], output_dir: str | Path, labels: Sequence[str] | None = None, *,
+                 step_time_s: float | None = None, settling_fraction: float = 0.05,
+                 figures: bool = True) -> AnalysisResult:
+    """Analyze bags into ``output_dir`` (created). A bag that cannot be read is reported in
+    ``errors`` and skipped; damaged bags are used as far as they are readable, with a note."""
+    output = Path(output_dir)
+    if labels is not None and len(labels) != len(paths):
+        raise ValueError(f"{len(labels)} labels for {len(paths)} bags")
+    result = AnalysisResult(output)
+    used_labels: set[str] = set()
+    for index, path in enumerate(paths):
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # load_run keeps the notes in run.warnings
+                run = load_run(path, labels[index] if labels else None)
+            kpis = compute_kpis(run, step_time_s=step_time_s, settling_fraction=settling_fraction)
+        except (OSError, ValueError, RuntimeError) as exc:
+            result.errors.append(f"{path}: {exc}" if str(path) not in str(exc) else str(exc))
+            continue
+        if run.label in used_labels:  # two runs of one strategy: keep the labels apart
+            run.label = f"{run.label} ({Path(path).stem})"
+            kpis = compute_kpis(run, step_time_s=step_time_s, settling_fraction=settling_fraction)
+        used_labels.add(run.label)
+        result.runs.append(run)
+        result.kpis.append(kpis)
+    if not result.runs:
+        return result
+    output.mkdir(parents=True, exist_ok=True)
+    if figures:
+        result.files += time_series_figures(result.runs, output)
+        result.files.append(psd_figure(result.runs, output))
+    for name, text in (("kpis.csv", kpi_table_csv(result.kpis)), ("kpis.md", kpi_table_markdown(result.kpis)),
+                       ("report.md", _report_markdown(result))):
+        _write_text(output / name, text)
+        result.files.append(output / name)
+    return result
+
+
+def _report_markdown(result: AnalysisResult) -> str:
+    lines = ["# Run comparison", ""]
+    lines.append("| run | file | strategy | controller file | backend | samples | duration [s] | step at [s] |")
+    lines.append("|---|---|---|---|---|---:|---:|---:|")
+    for run, k in zip(result.runs, result.kpis):
+        lines.append(f"| {run.label} | {run.path.name} | {run.strategy or '-'} | {run.controller_file or '-'} | "
+                     f"{run.backend or '-'} | {k.samples} | {k.duration_s:.3f} | {_cell(k.step_time_s, 1, '{:.3f}')} |")
+    lines += ["", "## KPIs", "", kpi_table_markdown(result.kpis),
+              "Definitions: docs/recording-analysis.md. Mean actuator power (signed, W): " +
+              ", ".join(f"{k.label} {k.mean_actuator_power_w:.2f}" for k in result.kpis) +
+              " (positive: the actuator puts energy into the car).", ""]
+    pngs = [p for p in result.files if p.suffix == ".png"]
+    if pngs:
+        lines += ["## Figures", ""] + [f"![{p.stem}]({p.name})" for p in pngs] + [""]
+    notes = [(run.label, w) for run in result.runs for w in run.warnings]
+    if notes or result.errors:
+        lines += ["## Problems", ""]
+        lines += [f"- {label}: {w}" for label, w in notes]
+        lines += [f"- not analysed: {e}" for e in result.errors]
+        lines.append("")
+    return "\n".join(lines)

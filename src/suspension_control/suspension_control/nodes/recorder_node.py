@@ -1,0 +1,307 @@
+"""Recorder node: raw (CDR) subscriptions of chosen topics written to an MCAP bag.
+
+``ros2 run suspension_control recorder --ros-args -p output_path:=run.mcap`` records the
+measurement, command and status topics (config/recording/recorder.yaml) as rosbag2
+would: the bag opens in ``ros2 bag``, Foxglove and rosbags. It stops on Ctrl-C, SIGTERM,
+or after ``stop_after_idle_s`` without messages, and prints the messages per topic.
+:func:`record` does the same from Python. The file is written in place under its final
+name, so a recorder killed hard leaves every complete chunk readable.
+"""
+from __future__ import annotations
+
+import importlib
+import sys
+import threading
+import time
+from datetime import datetime, timezone
+from typing import Any, Sequence
+
+import rclpy
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from suspension_control.recording import (BagSummary, BagWriteError, BagWriter, QosProfile,
+                                          UnknownMessageTypeError, lookup_definition, normalize_type_name)
+
+DEFAULT_TOPICS = ["/suspension/measurement", "/suspension/force_command", "/suspension/controller_status"]
+DEFAULT_TYPES = ["suspension_msgs/msg/PlantMeasurement", "suspension_msgs/msg/ForceCommand",
+                 "suspension_msgs/msg/ControllerStatus"]
+_RUNTIME_PARAMETERS = {"stop_after_idle_s", "flush_interval_s"}
+
+
+def message_class(type_name: str) -> Any:
+    """The Python class of ``pkg/msg/Type`` (imports ``pkg.msg``)."""
+    package, namespace, name = normalize_type_name(type_name).split("/")
+    try:
+        return getattr(importlib.import_module(f"{package}.{namespace}"), name)
+    except (ImportError, AttributeError) as exc:
+        raise UnknownMessageTypeError(f"message type '{type_name}' is not importable: {exc}") from exc
+
+
+def qos_from_rclpy(profile: Any) -> QosProfile:
+    """Convert an rclpy QoSProfile (an offered profile) to the core's QosProfile."""
+    def ns(duration: Any) -> int:
+        return int(duration.nanoseconds)
+
+    def name(policy: Any) -> str:
+        return policy.name.lower()
+
+    return QosProfile(history=name(profile.history), depth=int(profile.depth),
+                      reliability=name(profile.reliability), durability=name(profile.durability),
+                      deadline_ns=ns(profile.deadline), lifespan_ns=ns(profile.lifespan),
+                      liveliness=name(profile.liveliness),
+                      liveliness_lease_duration_ns=ns(profile.liveliness_lease_duration),
+                      avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions))
+
+
+class RecorderNode(Node):
+    """Record topics to an MCAP bag. Parameters: see config/recording/recorder.yaml."""
+
+    def __init__(self, node_name: str = "recorder", **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        self._declare_parameters()
+        p = {name: self.get_parameter(name).value for name in (
+            "output_path", "overwrite", "topics", "types", "qos_depth", "stop_after_idle_s",
+            "flush_interval_s", "compression", "chunk_size_bytes", "executor")}
+        if p["executor"] not in ("events", "single"):
+            raise ValueError(f"parameter 'executor': must be 'events' or 'single', got '{p['executor']}'")
+        topics, types = list(p["topics"]), list(p["types"])
+        if not topics or any(not t for t in topics):
+            raise ValueError("parameter 'topics': give at least one topic name, none empty")
+        if len(set(topics)) != len(topics):
+            raise ValueError(f"parameter 'topics': duplicate topic in {topics}")
+        if types and len(types) != len(topics):
+            raise ValueError(f"parameter 'types': {len(types)} types for {len(topics)} topics "
+                             "(give one per topic, '' to discover it)")
+        types = types or [""] * len(topics)
+        for type_name in types:  # fail now, not at the first message, on a bad type
+            if type_name:
+                lookup_definition(type_name)
+                message_class(type_name)
+        output = p["output_path"] or datetime.now(timezone.utc).strftime("run_%Y%m%d_%H%M%S.mcap")
+        self._stop_after_idle_s = float(p["stop_after_idle_s"])
+        self._bag = BagWriter(output, overwrite=bool(p["overwrite"]), compression=p["compression"],
+                              chunk_size_bytes=int(p["chunk_size_bytes"]),
+                              flush_interval_s=float(p["flush_interval_s"]))
+        self._qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                               depth=int(p["qos_depth"]), durability=DurabilityPolicy.VOLATILE)
+        self._sim_time = bool(self.get_parameter("use_sim_time").value)
+        self._pending_types = {t: ty for t, ty in zip(topics, types)}
+        self._raw_subscriptions: dict[str, Any] = {}
+        self._registered: set[str] = set()
+        self._lock = threading.Lock()
+        self._last_message = 0.0
+        self._received = 0
+        self.write_errors = 0
+        self.done = False
+        self.stop_reason = ""
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self._subscribe_known()
+        self.create_timer(0.1, self._tick)
+        self.get_logger().info(f"recording {topics} to {self._bag.path}")
+
+    # -- parameters -------------------------------------------------------------------
+    def _declare_parameters(self) -> None:
+        def desc(text: str, **extra: Any) -> ParameterDescriptor:
+            return ParameterDescriptor(description=text, **extra)
+
+        def float_range(lo: float, hi: float) -> list[FloatingPointRange]:
+            return [FloatingPointRange(from_value=lo, to_value=hi)]
+
+        self.declare_parameter("output_path", "", desc("Output .mcap file ('' = run_<UTC time>.mcap)"))
+        self.declare_parameter("overwrite", False, desc("Replace an existing output file"))
+        self.declare_parameter("topics", DEFAULT_TOPICS, desc("Topics to record"))
+        self.declare_parameter("types", DEFAULT_TYPES, desc(
+            "Message type per topic (pkg/msg/Type); '' = discover from the graph"))
+        self.declare_parameter("qos_depth", 1000, desc(
+            "Keep-last depth of the reliable subscriptions", integer_range=[IntegerRange(
+                from_value=1, to_value=100000, step=1)]))
+        self.declare_parameter("stop_after_idle_s", 0.0, desc(
+            "Stop after this long without messages once some arrived [s]; 0 = never",
+            floating_point_range=float_range(0.0, 86400.0)))
+        self.declare_parameter("flush_interval_s", 0.5, desc(
+            "Close the open chunk at least this often [s] (bounds the loss on a hard kill); 0 = by size only",
+            floating_point_range=float_range(0.0, 60.0)))
+        self.declare_parameter("compression", "zstd", desc("Chunk compression: zstd, lz4 or none",
+                                                           additional_constraints="one of zstd, lz4, none"))
+        self.declare_parameter("executor", "events", desc(
+            "rclpy executor: 'events' (cheaper per message) or 'single' (SingleThreadedExecutor)",
+            additional_constraints="one of events, single"))
+        self.declare_parameter("chunk_size_bytes", 1024 * 1024, desc(
+            "Uncompressed chunk size [bytes]", integer_range=[IntegerRange(
+                from_value=1024, to_value=1 << 30, step=1)]))
+
+    def _on_set_parameters(self, params: list[Any]) -> SetParametersResult:
+        for param in params:
+            if param.name not in _RUNTIME_PARAMETERS:
+                if param.name == "use_sim_time":
+                    continue
+                return SetParametersResult(successful=False,
+                                           reason=f"'{param.name}' cannot change while recording")
+            if not isinstance(param.value, float) or param.value < 0.0:
+                return SetParametersResult(successful=False, reason=f"'{param.name}' must be a float >= 0")
+        for param in params:
+            if param.name == "stop_after_idle_s":
+                self._stop_after_idle_s = float(param.value)
+            elif param.name == "flush_interval_s" and hasattr(self, "_bag"):
+                self._bag.flush_interval_s = float(param.value)
+        return SetParametersResult(successful=True)
+
+    # -- subscriptions ----------------------------------------------------------------
+    def _subscribe_known(self) -> None:
+        if not self._pending_types:
+            return
+        graph: dict[str, list[str]] = {}
+        if any(not ty for ty in self._pending_types.values()):
+            graph = dict(self.get_topic_names_and_types())
+        for topic, type_name in list(self._pending_types.items()):
+            if not type_name:
+                found = graph.get(topic, [])
+                if not found:
+                    continue
+                if len(found) > 1:
+                    self.get_logger().warning(f"{topic} has several types {found}; recording {found[0]}")
+                type_name = found[0]
+            try:
+                cls = message_class(type_name)
+                lookup_definition(type_name)
+            except UnknownMessageTypeError as exc:
+                self.get_logger().error(f"not recording {topic}: {exc}")
+                del self._pending_types[topic]
+                continue
+            self._raw_subscriptions[topic] = self.create_subscription(
+                cls, topic, lambda data, _t=topic, _ty=type_name: self._on_message(_t, _ty, data),
+                self._qos, raw=True)
+            del self._pending_types[topic]
+
+    def _on_message(self, topic: str, type_name: str, data: bytes) -> None:
+        now_ns = self.get_clock().now().nanoseconds if self._sim_time else time.time_ns()
+        try:
+            if topic not in self._registered:
+                self._bag.add_topic(topic, type_name, self._offered_qos(topic))
+                self._registered.add(topic)
+            self._bag.write(topic, data, now_ns)
+        except Exception as exc:  # noqa: BLE001 - never let an exception escape a callback
+            # (e.g. the bag closed under us at shutdown, or a full disk): report, count, go on.
+            self.write_errors += 1
+            self.get_logger().error(f"message on {topic} not recorded: {exc}", throttle_duration_sec=1.0)
+            return
+        self._received += 1
+        self._last_message = time.monotonic()
+
+    def _offered_qos(self, topic: str) -> list[QosProfile]:
+        try:
+            return [qos_from_rclpy(info.qos_profile) for info in self.get_publishers_info_by_topic(topic)]
+        except Exception as exc:  # the graph query is informative only; never lose the message for it
+            self.get_logger().warning(f"offered QoS of {topic} unknown: {exc}")
+            return []
+
+    def _tick(self) -> None:
+        self._subscribe_known()
+        self._bag.flush_if_due()
+        if self._stop_after_idle_s > 0 and self._received \
+                and time.monotonic() - self._last_message >= self._stop_after_idle_s:
+            self.stop_reason = f"no message for {self._stop_after_idle_s:g} s"
+            self.done = True
+
+    # -- closing ----------------------------------------------------------------------
+    @property
+    def bag(self) -> BagWriter:
+        """The bag being written."""
+        return self._bag
+
+    def close(self) -> BagSummary:
+        """Stop recording and close the bag (idempotent)."""
+        for sub in self._raw_subscriptions.values():
+            self.destroy_subscription(sub)
+        self._raw_subscriptions.clear()
+        return self._bag.close({"recorder": "suspension_control recorder"})
+
+
+def _make_executor(node: RecorderNode) -> Any:
+    # The events executor costs about a third of the single-threaded one per callback
+    # (docs/runtime-facts: 10 % against 30 % CPU at 1 kHz), so it keeps up with higher
+    # rates. Only its spin_once(timeout) loop is used: spin() without timeout can hang.
+    if node.get_parameter("executor").value == "events":
+        from rclpy.experimental.events_executor import EventsExecutor
+
+        return EventsExecutor(context=node.context)
+    return SingleThreadedExecutor(context=node.context)
+
+
+def spin_recorder(node: RecorderNode, duration_s: float | None = None,
+                  stop_event: threading.Event | None = None) -> BagSummary:
+    """Spin ``node`` until it stops by itself, ``duration_s`` passes, ``stop_event`` is set or
+    the context shuts down (Ctrl-C, SIGTERM); then close the bag and return its summary."""
+    executor = _make_executor(node)
+    executor.add_node(node)
+    deadline = None if duration_s is None else time.monotonic() + duration_s
+    try:
+        while node.context.ok() and not node.done:
+            if stop_event is not None and stop_event.is_set():
+                break
+            if deadline is not None and time.monotonic() >= deadline:
+                break
+            executor.spin_once(timeout_sec=0.05)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.remove_node(node)
+        executor.shutdown(timeout_sec=0.1)
+        summary = node.close()
+    return summary
+
+
+def record(output_path: str, topics: Sequence[str] = tuple(DEFAULT_TOPICS),
+           types: Sequence[str] | None = None, *, duration_s: float | None = None,
+           stop_after_idle_s: float = 0.0, stop_event: threading.Event | None = None,
+           context: Any = None, **parameters: Any) -> BagSummary:
+    """Record ``topics`` to ``output_path`` from Python (rclpy must be initialized).
+
+    Stops after ``duration_s``, after ``stop_after_idle_s`` without messages, when
+    ``stop_event`` is set, or on shutdown. Extra keyword arguments are recorder parameters
+    (``qos_depth``, ``overwrite``, ...). Returns the messages per topic.
+    """
+    from rclpy.parameter import Parameter
+
+    values = {"output_path": str(output_path), "topics": list(topics),
+              "types": list(types) if types is not None else [""] * len(topics),
+              "stop_after_idle_s": float(stop_after_idle_s), **parameters}
+    node = RecorderNode(context=context, parameter_overrides=[Parameter(k, value=v) for k, v in values.items()])
+    try:
+        return spin_recorder(node, duration_s, stop_event)
+    finally:
+        node.destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of ``ros2 run suspension_control recorder``."""
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = RecorderNode()
+        summary = spin_recorder(node)
+        reason = node.stop_reason or "stopped"
+        print(f"recorder: {reason}\n{summary.format()}", flush=True)
+        if node.write_errors:
+            print(f"recorder: {node.write_errors} messages could not be written (see the log)", flush=True)
+            code = 1
+    except (KeyboardInterrupt, ExternalShutdownException):
+        if node is not None:
+            print(node.close().format(), flush=True)
+    except (ValueError, UnknownMessageTypeError, BagWriteError, ParameterException) as exc:
+        print(f"recorder: error: {exc}", file=sys.stderr, flush=True)
+        code = 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,237 @@
+"""Replay node: republish the topics of an MCAP bag with their recorded timing.
+
+``ros2 run suspension_control replay run.mcap --rate 1 --topics /suspension/measurement``
+publishes the recorded serialized messages as they were received (receive-time order and
+spacing, divided by ``--rate``), optionally with ``/clock``. Replaying only the
+measurements drives a controller node open loop; record its commands with the recorder
+to compare a new controller configuration with the recorded run.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+import warnings
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import rclpy
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.utilities import remove_ros_args
+from rosgraph_msgs.msg import Clock
+
+from suspension_control.nodes.recorder_node import message_class
+from suspension_control.recording import BagReadError, UnknownMessageTypeError, read_bag
+from suspension_control.recording.playback import PlaybackError, ScheduledMessage, playback_schedule
+
+
+@dataclass
+class ReplaySummary:
+    """What a replay published and how late (against its schedule)."""
+
+    published: dict[str, int] = field(default_factory=dict)
+    lateness_s: list[float] = field(default_factory=list)
+    interrupted: bool = False
+
+    def format(self) -> str:
+        """A few lines for a terminal."""
+        total = sum(self.published.values())
+        lines = [f"replay: published {total} messages" + (" (interrupted)" if self.interrupted else "")]
+        lines += [f"  {topic}: {count}" for topic, count in sorted(self.published.items())]
+        if self.lateness_s:
+            late = np.asarray(self.lateness_s) * 1e3
+            lines.append(f"  lateness against the recorded timing [ms]: p50 {np.percentile(late, 50):.3f}, "
+                         f"p99 {np.percentile(late, 99):.3f}, max {late.max():.3f}")
+        return "\n".join(lines)
+
+
+class ReplayNode(Node):
+    """Publishers for a bag's topics; :meth:`play` sends the messages. Parameters: config/recording/replay.yaml."""
+
+    def __init__(self, node_name: str = "replay", **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        self._declare_parameters()
+        p = {n: self.get_parameter(n).value for n in (
+            "bag_path", "rate", "start_offset_s", "topics", "clock_hz", "clock_source", "qos_depth",
+            "wait_for_subscribers", "startup_timeout_s", "start_delay_s")}
+        if not p["bag_path"]:
+            raise ValueError("no bag given (parameter 'bag_path' or the first argument)")
+        if p["clock_source"] not in ("log", "header"):
+            raise ValueError(f"parameter 'clock_source': must be 'log' or 'header', got '{p['clock_source']}'")
+        self.params = p
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            self.bag = read_bag(p["bag_path"])
+        for w in caught:
+            self.get_logger().warning(str(w.message))
+        topics = [t for t in p["topics"] if t]
+        self.schedule: list[ScheduledMessage] = playback_schedule(
+            self.bag, rate=float(p["rate"]), start_offset_s=float(p["start_offset_s"]), topics=topics or None)
+        self._topic_publishers: dict[str, Any] = {}
+        for name in sorted({s.message.topic for s in self.schedule}):
+            info = self.bag.topics[name]
+            try:
+                cls = message_class(info.type_name)
+            except UnknownMessageTypeError as exc:
+                self.get_logger().error(f"not replaying {name}: {exc}")
+                continue
+            self._topic_publishers[name] = self.create_publisher(cls, name, self._qos_for(info))
+        skipped = {s.message.topic for s in self.schedule} - set(self._topic_publishers)
+        self.schedule = [s for s in self.schedule if s.message.topic not in skipped]
+        self._clock_pub = self.create_publisher(Clock, "/clock", 10) if p["clock_hz"] > 0 else None
+        self.add_on_set_parameters_callback(
+            lambda params: SetParametersResult(successful=False, reason="replay parameters are fixed at start"))
+
+    def _declare_parameters(self) -> None:
+        def desc(text: str, lo: float | None = None, hi: float | None = None, integer: bool = False) -> Any:
+            d = ParameterDescriptor(description=text)
+            if lo is not None and integer:
+                d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
+            elif lo is not None:
+                d.floating_point_range = [FloatingPointRange(from_value=lo, to_value=hi)]
+            return d
+
+        self.declare_parameter("bag_path", "", desc("MCAP file to replay"))
+        self.declare_parameter("rate", 1.0, desc("Playback speed factor", 0.01, 100.0))
+        self.declare_parameter("start_offset_s", 0.0, desc("Skip this much of the beginning [s]", 0.0, 1e6))
+        self.declare_parameter("topics", [""], desc("Topics to replay ([''] = all)"))
+        self.declare_parameter("clock_hz", 0.0, desc("Publish /clock at this rate; 0 = none", 0.0, 10000.0))
+        self.declare_parameter("clock_source", "log", desc("/clock time: 'log' (receive time) or 'header'"))
+        self.declare_parameter("qos_depth", 1000, desc("Keep-last depth of the publishers", 1, 100000, True))
+        self.declare_parameter("wait_for_subscribers", 0, desc(
+            "Wait until each publisher has this many subscribers", 0, 100, True))
+        self.declare_parameter("startup_timeout_s", 10.0, desc("Longest wait for subscribers [s]", 0.0, 3600.0))
+        self.declare_parameter("start_delay_s", 0.5, desc("Pause before the first message [s]", 0.0, 60.0))
+
+    def _qos_for(self, info: Any) -> QoSProfile:
+        offered = info.offered_qos[0] if info.offered_qos else None
+        reliability = ReliabilityPolicy.BEST_EFFORT if offered and offered.reliability == "best_effort" \
+            else ReliabilityPolicy.RELIABLE
+        durability = DurabilityPolicy.TRANSIENT_LOCAL if offered and offered.durability == "transient_local" \
+            else DurabilityPolicy.VOLATILE
+        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=int(self.params["qos_depth"]),
+                          reliability=reliability, durability=durability)
+
+    def _wait_for_subscribers(self) -> None:
+        wanted = int(self.params["wait_for_subscribers"])
+        deadline = time.monotonic() + float(self.params["startup_timeout_s"])
+        while wanted and self.context.ok() and time.monotonic() < deadline:
+            if all(pub.get_subscription_count() >= wanted for pub in self._topic_publishers.values()):
+                return
+            time.sleep(0.02)
+        if wanted and self.context.ok():
+            counts = {t: p.get_subscription_count() for t, p in self._topic_publishers.items()}
+            self.get_logger().warning(f"starting without {wanted} subscribers on every topic: {counts}")
+
+    def play(self) -> ReplaySummary:
+        """Publish the schedule (blocking); returns when done or when the context shuts down."""
+        summary = ReplaySummary({t: 0 for t in self._topic_publishers})
+        self._wait_for_subscribers()
+        _sleep_while_ok(self.context, float(self.params["start_delay_s"]))
+        clock_period = 1.0 / self.params["clock_hz"] if self._clock_pub else float("inf")
+        rate = float(self.params["rate"])
+        begin_ns = (self.schedule[0].message.log_time_ns - int(self.schedule[0].offset_s * rate * 1e9)
+                    if self.schedule else 0)
+        header_clock = self.params["clock_source"] == "header"
+        last_stamp_ns = self.schedule[0].message.publish_time_ns if self.schedule else 0
+        start = time.monotonic()
+        next_clock = 0.0 if self._clock_pub else float("inf")
+        index = 0
+        while index < len(self.schedule):
+            if not self.context.ok():
+                summary.interrupted = True
+                break
+            item = self.schedule[index]
+            now = time.monotonic() - start
+            if next_clock <= item.offset_s and next_clock <= now:
+                clock_ns = last_stamp_ns if header_clock else begin_ns + int(now * rate * 1e9)
+                self._clock_pub.publish(_clock(clock_ns))  # type: ignore[union-attr]
+                next_clock += clock_period
+                continue
+            wait = min(item.offset_s, next_clock) - now
+            if wait > 0:
+                time.sleep(min(wait, 0.05))  # short naps: a shutdown is seen within 50 ms
+                continue
+            self._topic_publishers[item.message.topic].publish(item.message.data)
+            summary.published[item.message.topic] += 1
+            summary.lateness_s.append(now - item.offset_s)
+            last_stamp_ns = max(last_stamp_ns, item.message.publish_time_ns)
+            index += 1
+        return summary
+
+
+def _clock(ns: int) -> Clock:
+    msg = Clock()
+    msg.clock.sec, msg.clock.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
+    return msg
+
+
+def _sleep_while_ok(context: Any, seconds: float) -> None:
+    end = time.monotonic() + seconds
+    while context.ok() and time.monotonic() < end:
+        time.sleep(min(0.05, max(0.0, end - time.monotonic())))
+
+
+def replay(bag_path: str, *, context: Any = None, **parameters: Any) -> ReplaySummary:
+    """Replay ``bag_path`` from Python (rclpy must be initialized); keyword arguments are the
+    node parameters (``rate``, ``start_offset_s``, ``topics``, ``clock_hz``, ...)."""
+    overrides = [Parameter("bag_path", value=str(bag_path))] + [Parameter(k, value=v) for k, v in parameters.items()]
+    node = ReplayNode(context=context, parameter_overrides=overrides)
+    try:
+        return node.play()
+    finally:
+        node.destroy_node()
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Command-line options (they override the node parameters)."""
+    parser = argparse.ArgumentParser(prog="replay", description="Republish an MCAP bag with its recorded timing.")
+    parser.add_argument("bag", nargs="?", help="the .mcap file")
+    parser.add_argument("--rate", type=float, help="playback speed factor (default 1)")
+    parser.add_argument("--start-offset", type=float, help="skip this many seconds of the beginning")
+    parser.add_argument("--topics", nargs="+", help="topics to replay (default: all)")
+    parser.add_argument("--clock", type=float, nargs="?", const=100.0, metavar="HZ",
+                        help="publish /clock (default 100 Hz when given without a rate)")
+    parser.add_argument("--clock-source", choices=("log", "header"), help="time /clock follows (default log)")
+    parser.add_argument("--wait-for-subscribers", type=int, help="subscribers to wait for on every topic")
+    parser.add_argument("--delay", type=float, help="pause before the first message [s]")
+    return parser
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of ``ros2 run suspension_control replay``."""
+    argv = sys.argv if args is None else args
+    options = build_parser().parse_args(remove_ros_args(argv)[1:])
+    overrides = []
+    for name, value in (("bag_path", options.bag), ("rate", options.rate), ("start_offset_s", options.start_offset),
+                        ("topics", options.topics), ("clock_hz", options.clock),
+                        ("clock_source", options.clock_source), ("wait_for_subscribers", options.wait_for_subscribers),
+                        ("start_delay_s", options.delay)):
+        if value is not None:
+            overrides.append(Parameter(name, value=value))
+    rclpy.init(args=argv)
+    node = None
+    code = 0
+    try:
+        node = ReplayNode(parameter_overrides=overrides)
+        print(node.play().format(), flush=True)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        print("replay: interrupted", flush=True)
+    except (ValueError, BagReadError, PlaybackError, ParameterException) as exc:
+        print(f"replay: error: {exc}", file=sys.stderr, flush=True)
+        code = 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,22 @@
+"""MCAP recording core: write and read ROS 2 bags as rosbag2 does, without ROS.
+
+- :class:`BagWriter` writes serialized (CDR) messages to MCAP (profile ros2, full
+  ros2msg schemas, QoS and type hashes, zstd chunks, statistics, rosbag2 metadata).
+- :func:`read_bag` reads a bag, also a damaged one (with a :class:`BagDamagedWarning`
+  that says what was lost); :func:`recover_bag` rewrites a damaged bag complete.
+- :class:`MessageDecoder` decodes messages from the schemas embedded in the file.
+
+The rclpy side (subscriptions, replay publishers) lives in ``suspension_control.nodes``.
+"""
+from .definitions import MessageDefinition, UnknownMessageTypeError, lookup_definition, normalize_type_name
+from .qos import QosProfile, qos_profiles_from_yaml, qos_profiles_to_yaml
+from .reader import (Bag, BagDamagedWarning, BagReadError, MessageDecoder, RawMessage, TopicInfo, read_bag,
+                     recover_bag)
+from .writer import BagSummary, BagWriteError, BagWriter, header_stamp_ns, write_bag
+
+__all__ = [
+    "Bag", "BagDamagedWarning", "BagReadError", "BagSummary", "BagWriteError", "BagWriter",
+    "MessageDecoder", "MessageDefinition", "QosProfile", "RawMessage", "TopicInfo",
+    "UnknownMessageTypeError", "header_stamp_ns", "lookup_definition", "normalize_type_name",
+    "qos_profiles_from_yaml", "qos_profiles_to_yaml", "read_bag", "recover_bag", "write_bag",
+]

@@ -1,0 +1,414 @@
+"""Read MCAP bags (this project's and rosbag2's), tolerating damaged files.
+
+:func:`read_bag` scans the file record by record instead of trusting its summary, so
+that a file whose writer was killed (no summary, no footer, a half-written last chunk)
+or with a corrupt chunk still gives every complete chunk, with warnings that say what
+was lost. :func:`recover_bag` rewrites such a file as a complete one (then rosbag2 and
+rosbags, which need the footer, read it too). Messages are decoded from the schemas
+embedded in the file (rosbags' type system), so no ROS installation is needed.
+Plain Python, no ROS import.
+"""
+from __future__ import annotations
+
+import mmap
+import struct
+import warnings
+import zlib
+from dataclasses import dataclass, field
+from io import BytesIO
+from pathlib import Path
+from typing import Any, Callable, Iterable, Sequence
+
+import yaml
+from mcap.data_stream import ReadDataStream
+from mcap.opcode import Opcode
+from mcap.records import Channel, Chunk, Message, Metadata, Schema, Statistics
+
+from .definitions import MessageDefinition, normalize_type_name
+from .qos import QosProfile, qos_profiles_from_yaml
+
+MAGIC = b"\x89MCAP0\r\n"
+
+
+class BagReadError(RuntimeError):
+    """The file is not a readable MCAP bag (the message names the file and the problem)."""
+
+
+class BagDamagedWarning(UserWarning):
+    """Part of a bag could not be read; the message says what was lost."""
+
+
+@dataclass
+class TopicInfo:
+    """One topic (MCAP channel) of a bag."""
+
+    name: str
+    type_name: str
+    schema_text: str
+    schema_encoding: str
+    message_encoding: str
+    offered_qos: list[QosProfile]
+    type_hash: str
+    message_count: int = 0
+
+
+@dataclass
+class RawMessage:
+    """One recorded message: topic, times [ns] and CDR bytes."""
+
+    topic: str
+    log_time_ns: int
+    publish_time_ns: int
+    sequence: int
+    data: bytes
+
+
+@dataclass
+class Bag:
+    """The readable content of an MCAP file.
+
+    Attributes
+    ----------
+    path : Path
+    topics : dict[str, TopicInfo]
+    messages : list[RawMessage]
+        In file order (rosbag2 and this recorder write them in receive order).
+    metadata : dict[str, dict[str, str]]
+        Metadata records by name (``rosbag2`` holds ``serialized_metadata``).
+    complete : bool
+        True when the file had its summary and footer and nothing was skipped.
+    problems : list[str]
+        What could not be read (empty for an intact file).
+    statistics_message_count : int or None
+        The message count the file's statistics claim, when it has them.
+    """
+
+    path: Path
+    topics: dict[str, TopicInfo] = field(default_factory=dict)
+    messages: list[RawMessage] = field(default_factory=list)
+    metadata: dict[str, dict[str, str]] = field(default_factory=dict)
+    profile: str = ""
+    library: str = ""
+    complete: bool = False
+    problems: list[str] = field(default_factory=list)
+    statistics_message_count: int | None = None
+
+    def topic_messages(self, topic: str) -> list[RawMessage]:
+        """The messages of one topic, in file order."""
+        return [m for m in self.messages if m.topic == topic]
+
+    def rosbag2_metadata(self) -> dict[str, Any] | None:
+        """The parsed ``rosbag2`` metadata record, or None when absent or malformed."""
+        text = self.metadata.get("rosbag2", {}).get("serialized_metadata")
+        if not text:
+            return None
+        try:
+            data = yaml.safe_load(text)
+        except yaml.YAMLError:
+            return None
+        return data if isinstance(data, dict) else None
+
+
+def _parse(record_type: Any, body: bytes, *with_length: int) -> Any:
+    return record_type.read(ReadDataStream(BytesIO(body)), *with_length)
+
+
+class _Scanner:
+    def __init__(self, path: Path, topics: Sequence[str] | None) -> None:
+        self.bag = Bag(path)
+        self.wanted = set(topics) if topics is not None else None
+        self.schemas: dict[int, Schema] = {}
+        self.channels: dict[int, Channel] = {}
+        self.channel_topic: dict[int, str] = {}
+        self.unknown_channels: dict[int, int] = {}
+        self.footer_seen = False
+
+    def problem(self, text: str) -> None:
+        self.bag.problems.append(text)
+
+    def schema(self, schema: Schema) -> None:
+        self.schemas[schema.id] = schema
+
+    def channel(self, channel: Channel) -> None:
+        if channel.id in self.channels:
+            return
+        self.channels[channel.id] = channel
+        schema = self.schemas.get(channel.schema_id)
+        if channel.schema_id == 0:  # MCAP: a channel without schema (legal; not decodable here)
+            type_name, text, encoding = "", "", ""
+        elif schema is None:
+            self.problem(f"channel {channel.id} ({channel.topic}) refers to schema {channel.schema_id}, "
+                         "which the file does not define: its messages cannot be decoded")
+            type_name, text, encoding = "", "", ""
+        else:
+            type_name, text = schema.name, schema.data.decode("utf-8", errors="replace")
+            encoding = schema.encoding
+        try:
+            qos = qos_profiles_from_yaml(channel.metadata.get("offered_qos_profiles", ""))
+        except (ValueError, yaml.YAMLError) as exc:
+            self.problem(f"topic {channel.topic}: offered_qos_profiles unreadable ({exc}); ignored")
+            qos = []
+        if channel.topic in self.bag.topics:
+            return
+        self.bag.topics[channel.topic] = TopicInfo(
+            channel.topic, type_name, text, encoding, channel.message_encoding, qos,
+            channel.metadata.get("topic_type_hash", ""))
+        self.channel_topic[channel.id] = channel.topic
+
+    def message(self, message: Message) -> None:
+        topic = self.channel_topic.get(message.channel_id)
+        if topic is None:
+            self.unknown_channels[message.channel_id] = self.unknown_channels.get(message.channel_id, 0) + 1
+            return
+        self.bag.topics[topic].message_count += 1
+        if self.wanted is None or topic in self.wanted:
+            self.bag.messages.append(RawMessage(topic, message.log_time, message.publish_time,
+                                                message.sequence, bytes(message.data)))
+
+    def chunk(self, chunk: Chunk, offset: int) -> None:
+        try:
+            if chunk.compression == "zstd":
+                import zstandard
+                data = zstandard.ZstdDecompressor().decompress(chunk.data, max_output_size=chunk.uncompressed_size)
+            elif chunk.compression == "lz4":
+                import lz4.frame
+                data = lz4.frame.decompress(chunk.data)
+            elif chunk.compression == "":
+                data = chunk.data
+            else:
+                raise ValueError(f"unsupported compression '{chunk.compression}'")
+            if len(data) != chunk.uncompressed_size:
+                raise ValueError(f"decompressed to {len(data)} bytes, expected {chunk.uncompressed_size}")
+            if chunk.uncompressed_crc and zlib.crc32(data) != chunk.uncompressed_crc:
+                raise ValueError("CRC mismatch")
+        except Exception as exc:  # any decompression failure means this chunk is lost
+            self.problem(f"chunk at byte {offset} (log time {chunk.message_start_time}.."
+                         f"{chunk.message_end_time} ns) is corrupt ({exc}); its messages are skipped")
+            return
+        pos, end = 0, len(data)
+        records = []
+        while pos + 9 <= end:
+            opcode = data[pos]
+            (length,) = struct.unpack_from("<Q", data, pos + 1)
+            body = data[pos + 9:pos + 9 + length]
+            if len(body) != length:
+                self.problem(f"chunk at byte {offset}: record overruns the chunk; rest of chunk skipped")
+                break
+            records.append((opcode, body))
+            pos += 9 + length
+        for opcode, body in records:
+            try:
+                if opcode == Opcode.SCHEMA:
+                    self.schema(_parse(Schema, body))
+                elif opcode == Opcode.CHANNEL:
+                    self.channel(_parse(Channel, body))
+                elif opcode == Opcode.MESSAGE:
+                    self.message(_parse(Message, body, len(body)))
+            except Exception as exc:  # a malformed record inside an intact chunk
+                self.problem(f"chunk at byte {offset}: malformed record (opcode {opcode}): {exc}")
+
+    def scan(self, buf: bytes | mmap.mmap) -> None:
+        size = len(buf)
+        path = self.bag.path
+        if size == 0:
+            raise BagReadError(f"{path}: file is empty")
+        if buf[:8] != MAGIC:
+            raise BagReadError(f"{path}: not an MCAP file (bad magic)")
+        pos = 8
+        records_read = 0
+        while pos < size:
+            if pos + 9 > size:
+                self.problem(f"file ends inside a record header at byte {pos} of {size}: "
+                             f"the last {size - pos} bytes are an incomplete record (dropped)")
+                break
+            opcode = buf[pos]
+            (length,) = struct.unpack_from("<Q", buf, pos + 1)
+            if pos + 9 + length > size:
+                what = "chunk" if opcode == Opcode.CHUNK else f"record (opcode {opcode})"
+                self.problem(f"file ends inside a {what} at byte {pos} of {size}: the last "
+                             f"{size - pos} bytes (an incomplete {what}) were dropped")
+                break
+            body = bytes(buf[pos + 9:pos + 9 + length])
+            start = pos
+            pos += 9 + length
+            records_read += 1
+            try:
+                if opcode == Opcode.HEADER:
+                    stream = ReadDataStream(BytesIO(body))
+                    self.bag.profile = stream.read_prefixed_string()
+                    self.bag.library = stream.read_prefixed_string()
+                elif opcode == Opcode.SCHEMA:
+                    self.schema(_parse(Schema, body))
+                elif opcode == Opcode.CHANNEL:
+                    self.channel(_parse(Channel, body))
+                elif opcode == Opcode.MESSAGE:
+                    self.message(_parse(Message, body, length))
+                elif opcode == Opcode.CHUNK:
+                    self.chunk(_parse(Chunk, body), start)
+                elif opcode == Opcode.METADATA:
+                    meta = _parse(Metadata, body)
+                    self.bag.metadata[meta.name] = dict(meta.metadata)
+                elif opcode == Opcode.STATISTICS:
+                    self.bag.statistics_message_count = _parse(Statistics, body).message_count
+                elif opcode == Opcode.FOOTER:
+                    self.footer_seen = True
+                    if buf[pos:pos + 8] != MAGIC:
+                        self.problem(f"footer at byte {start} is not followed by the end magic")
+                    break
+            except Exception as exc:  # a corrupt record: report it and go on by its length
+                self.problem(f"record at byte {start} (opcode {opcode}, {length} bytes) is malformed: {exc}")
+        if records_read == 0:
+            raise BagReadError(f"{path}: no MCAP record after the magic (file truncated to {size} bytes)")
+        if not self.footer_seen:
+            self.problem("no footer: the recording was not closed cleanly (writer killed or file "
+                         "truncated); what was read ends at the last complete chunk")
+        for channel_id, count in self.unknown_channels.items():
+            self.problem(f"{count} messages on channel {channel_id}, which the file never defines, skipped")
+        count = sum(t.message_count for t in self.bag.topics.values())
+        if self.bag.statistics_message_count is not None and self.bag.statistics_message_count != count:
+            self.problem(f"statistics list {self.bag.statistics_message_count} messages, "
+                         f"{count} could be read")
+        self.bag.complete = not self.bag.problems
+
+
+def read_bag(path: str | Path, topics: Sequence[str] | None = None, *, strict: bool = False) -> Bag:
+    """Read an MCAP file into memory, as far as it is readable.
+
+    Parameters
+    ----------
+    path : str or Path
+    topics : sequence of str, optional
+        Keep only the messages of these topics (all topics are still listed).
+    strict : bool
+        Raise instead of warning when part of the file is lost.
+
+    Raises
+    ------
+    BagReadError
+        When the file cannot be opened, is not MCAP, holds no record, or (``strict``)
+        is damaged.
+
+    Warns
+    -----
+    BagDamagedWarning
+        Once per damaged file, listing what was lost.
+    """
+    path = Path(path)
+    try:
+        handle = open(path, "rb")
+    except OSError as exc:
+        raise BagReadError(f"{path}: cannot open: {exc.strerror or exc}") from exc
+    scanner = _Scanner(path, topics)
+    with handle:
+        size = path.stat().st_size
+        if size == 0:
+            raise BagReadError(f"{path}: file is empty")
+        with mmap.mmap(handle.fileno(), 0, access=mmap.ACCESS_READ) as buf:
+            scanner.scan(buf)
+    bag = scanner.bag
+    if bag.profile and bag.profile != "ros2":
+        bag.problems.append(f"profile is '{bag.profile}', not 'ros2'")
+    if bag.problems:
+        text = f"{path}: partial read ({len(bag.messages)} messages kept): " + "; ".join(bag.problems)
+        if strict:
+            raise BagReadError(text)
+        warnings.warn(text, BagDamagedWarning, stacklevel=2)
+    return bag
+
+
+def recover_bag(source: str | Path, destination: str | Path, *, overwrite: bool = False) -> Bag:
+    """Rewrite the readable part of a damaged bag as a complete MCAP file.
+
+    The output gets the same topics, schemas, QoS and messages (every complete chunk of the
+    source) and a fresh summary, footer and rosbag2 metadata, so that rosbag2, rosbags
+    and Foxglove open it. Written to a temporary name, then renamed.
+    """
+    from .writer import BagWriter  # the writer imports this module's siblings only
+
+    bag = read_bag(source)
+    destination = Path(destination)
+    if destination.exists() and not overwrite:
+        raise BagReadError(f"{destination}: file exists (pass overwrite=True to replace it)")
+    temporary = destination.with_name(destination.name + ".partial")
+    writer = BagWriter(temporary, overwrite=True, flush_interval_s=0)
+    try:
+        for topic in bag.topics.values():
+            if not topic.type_name:
+                continue
+            header_first = _header_first(topic.schema_text)
+            writer.add_topic(topic.name, topic.type_name, topic.offered_qos,
+                             MessageDefinition(normalize_type_name(topic.type_name), topic.schema_text,
+                                               topic.type_hash, header_first))
+        for message in bag.messages:
+            if message.topic in writer.topics:
+                writer.write(message.topic, message.data, message.log_time_ns, message.publish_time_ns)
+        writer.close({"recovered_from": str(source)})
+    except BaseException:
+        writer.close()
+        temporary.unlink(missing_ok=True)
+        raise
+    temporary.replace(destination)
+    return bag
+
+
+def _header_first(schema_text: str) -> bool:
+    for line in schema_text.splitlines():
+        line = line.split("#", 1)[0].strip()
+        if line:
+            return line.split()[0] in ("std_msgs/Header", "std_msgs/msg/Header", "Header")
+    return False
+
+
+# -- decoding ---------------------------------------------------------------------
+class MessageDecoder:
+    """Decode CDR messages of a bag with the schemas embedded in it (rosbags type system)."""
+
+    def __init__(self, topics: Iterable[TopicInfo]) -> None:
+        from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+
+        self._store = get_typestore(Stores.EMPTY)
+        self.unsupported: dict[str, str] = {}
+        self._decoders: dict[str, Callable[[bytes], Any]] = {}
+        for topic in topics:
+            if not topic.type_name:
+                self.unsupported[topic.name] = "the channel has no schema"
+                continue
+            if topic.message_encoding != "cdr" or topic.schema_encoding != "ros2msg":
+                self.unsupported[topic.name] = (f"encoding {topic.message_encoding!r} / schema "
+                                                f"{topic.schema_encoding!r} is not cdr / ros2msg")
+                continue
+            try:
+                types = _types_from_schema(get_types_from_msg, topic.schema_text, topic.type_name)
+                self._store.register(types)
+                name = normalize_type_name(topic.type_name)
+                store = self._store
+                self._decoders[topic.name] = lambda data, _n=name, _s=store: _s.deserialize_cdr(data, _n)
+            except Exception as exc:  # a schema rosbags cannot parse: report, do not crash
+                self.unsupported[topic.name] = f"schema of {topic.type_name} not understood: {exc}"
+
+    def can_decode(self, topic: str) -> bool:
+        """True when messages of ``topic`` can be decoded."""
+        return topic in self._decoders
+
+    def decode(self, message: RawMessage) -> Any:
+        """The decoded message (attributes named as the .msg fields)."""
+        decoder = self._decoders.get(message.topic)
+        if decoder is None:
+            raise BagReadError(f"cannot decode topic {message.topic}: "
+                               f"{self.unsupported.get(message.topic, 'unknown topic')}")
+        return decoder(message.data)
+
+
+def _types_from_schema(get_types_from_msg: Callable[[str, str], dict], text: str, type_name: str) -> dict:
+    """Split a ros2msg schema into its definitions and parse each with rosbags."""
+    types: dict = {}
+    name = normalize_type_name(type_name)
+    separator = "=" * 80
+    parts = text.split("\n" + separator + "\n")
+    types.update(get_types_from_msg(parts[0], name))
+    for part in parts[1:]:
+        first, _, body = part.partition("\n")
+        if not first.startswith("MSG: "):
+            raise ValueError(f"nested definition without 'MSG: ' line: {first[:40]!r}")
+        types.update(get_types_from_msg(body, normalize_type_name(first[5:].strip())))
+    return types

@@ -1,0 +1,120 @@
+"""analyze on synthetic bags written with the library: runs, tables, figures, problems."""
+from __future__ import annotations
+
+import csv
+import math
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from suspension_control.analysis import analyze_bags, compute_kpis, load_run
+from suspension_control.analysis.synthetic import simulate_step, write_synthetic_bag
+from suspension_control.cli.analyze import main as analyze_main
+from suspension_control.recording import BagDamagedWarning, BagWriter, read_bag
+from suspension_control.recording.cdr import MessageEncoder
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture(scope="module")
+def bags(tmp_path_factory) -> dict[str, Path]:
+    folder = tmp_path_factory.mktemp("runs")
+    out = {}
+    for label, scale in (("passive", 1.0), ("soft", 0.5)):
+        out[label] = folder / f"{label}_run.mcap"
+        write_synthetic_bag(out[label], simulate_step(duration_s=6.0, step_time_s=1.0, damping_scale=scale),
+                            strategy=label, chunk_size_bytes=64 * 1024)  # several chunks: truncation test
+    return out
+
+
+def test_load_run_gives_the_simulated_signals(bags) -> None:
+    sim = simulate_step(duration_s=6.0, step_time_s=1.0)
+    run = load_run(bags["passive"])
+    assert run.label == "passive" and run.strategy == "passive" and run.backend == "two_dof"
+    assert np.array_equal(run.time_s, np.round(sim.time_s * 1e9) / 1e9)
+    assert np.array_equal(run.deflection_m, sim.deflection_m)
+    assert np.array_equal(run.command_force_n, sim.force_n)
+    kpis = compute_kpis(run)
+    assert kpis.step_time_s == pytest.approx(1.0)
+    assert kpis.peak_abs_deflection_m == np.max(np.abs(sim.deflection_m))
+    # the passive car on a -4 cm step: the chassis follows the road down
+    assert kpis.peak_sprung_displacement_m > 0.04 and math.isfinite(kpis.settling_time_s)
+
+
+def test_analyze_writes_report_tables_and_figures(bags, tmp_path: Path, capsys) -> None:
+    out = tmp_path / "report"
+    code = analyze_main([str(bags["passive"]), str(bags["soft"]), "--output", str(out)])
+    assert code == 0
+    printed = capsys.readouterr().out
+    assert "passive" in printed and "soft" in printed and "a_w (Wk)" in printed
+    for name in ("time_series", "sprung_height", "sprung_accel", "deflection", "rho", "force", "psd"):
+        assert (out / f"{name}.png").read_bytes()[:8] == PNG_MAGIC
+    rows = list(csv.DictReader((out / "kpis.csv").open()))
+    assert [r["label"] for r in rows] == ["passive", "soft"]
+    direct = compute_kpis(load_run(bags["soft"]))
+    assert float(rows[1]["wk_rms_accel_m_s2"]) == direct.wk_rms_accel_m_s2
+    assert float(rows[1]["settling_time_s"]) == direct.settling_time_s and math.isfinite(direct.settling_time_s)
+    report = (out / "report.md").read_text()
+    assert "![time_series](time_series.png)" in report and "| soft |" in report
+    # the softer damper lets the chassis overshoot more (physics, not a fixed number)
+    assert float(rows[1]["sprung_overshoot_m"]) > float(rows[0]["sprung_overshoot_m"])
+
+
+def test_labels_and_unreadable_bags(bags, tmp_path: Path, capsys) -> None:
+    broken = tmp_path / "broken.mcap"
+    broken.write_bytes(b"not an mcap at all")
+    code = analyze_main([str(bags["passive"]), str(broken), "-o", str(tmp_path / "o"), "--labels", "A", "B"])
+    assert code == 1
+    captured = capsys.readouterr()
+    assert "broken.mcap" in captured.err and "not an MCAP" in captured.err
+    assert "A" in captured.out
+    assert analyze_main([str(broken), "-o", str(tmp_path / "o2")]) == 2
+    assert not (tmp_path / "o2").exists()
+    assert analyze_main([str(bags["passive"]), "--labels", "x", "y"]) == 2
+
+
+def test_truncated_bag_is_analysed_with_a_warning(bags, tmp_path: Path) -> None:
+    data = bags["passive"].read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: int(len(data) * 0.6)])
+    with pytest.warns(BagDamagedWarning, match="no footer"):
+        run = load_run(cut)
+    assert 0 < run.time_s.size < 6001 and any("no footer" in w for w in run.warnings)
+    result = analyze_bags([cut], tmp_path / "cut_report", figures=False)
+    assert len(result.kpis) == 1 and "no footer" in (tmp_path / "cut_report/report.md").read_text()
+
+
+def test_bag_with_other_topic_names_and_unknown_topics(tmp_path: Path) -> None:
+    """A rosbag2-style bag: remapped names, an extra topic of another type and one without schema."""
+    sim = simulate_step(duration_s=1.0, step_time_s=0.5)
+    encoder = MessageEncoder()
+    path = tmp_path / "remapped.mcap"
+    with BagWriter(path) as bag:
+        bag.add_topic("/car/meas", "suspension_msgs/msg/PlantMeasurement")
+        bag.add_topic("/chatter", "std_msgs/msg/String")
+        for k, t in enumerate(sim.time_s):
+            ns = int(round(t * 1e9))
+            bag.write("/car/meas", encoder.serialize("suspension_msgs/msg/PlantMeasurement", {
+                "header": {"stamp": {"sec": ns // 10**9, "nanosec": ns % 10**9}}, "sequence": k,
+                "sprung_height_m": float(sim.sprung_height_m[k]), "road_height_m": float(sim.road_height_m[k]),
+                "tire_force_n": float(sim.tire_force_n[k]), "wheel_in_contact": True,
+                "travel_min_m": -0.09, "travel_max_m": 0.05}), 10**18 + ns)
+        bag.write("/chatter", encoder.serialize("std_msgs/msg/String", {"data": "hello"}), 10**18)
+    run = load_run(path)
+    assert run.label == "remapped" and run.time_s.size == sim.time_s.size
+    assert run.command_time_s.size == 0 and np.all(np.isnan(run.rho_on_measurement_time()))
+    assert any("/chatter" in w for w in run.warnings)
+    kpis = compute_kpis(run)
+    assert kpis.step_time_s == pytest.approx(0.5) and kpis.rms_actuator_force_n == 0.0
+    with pytest.raises(ValueError, match="topic /nope not in the bag"):
+        load_run(path, measurement_topic="/nope")
+    empty = tmp_path / "no_measurements.mcap"
+    with BagWriter(empty) as bag:
+        bag.add_topic("/chatter", "std_msgs/msg/String")
+    with pytest.raises(ValueError, match="no suspension_msgs/msg/PlantMeasurement topic"):
+        load_run(empty)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert read_bag(empty).complete
