@@ -20,10 +20,29 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 CONFIG_DIR = REPO_ROOT / "config"
 
 
+_DOMAIN_LOCK = None  # held for the whole session: no other test session takes this domain
+
+
 def _pick_domain_id() -> int:
-    # Domain ids 1..100 keep Fast DDS's port arithmetic in range; avoid 0 (the default).
-    rng = random.Random(os.getpid() ^ time.time_ns())
-    return rng.randint(1, 100)
+    """A ROS domain no other test session on this machine holds (a lock file per domain).
+
+    Domain ids 1..100 keep Fast DDS's port arithmetic in range; 0 (the default) is avoided.
+    """
+    global _DOMAIN_LOCK
+    import fcntl
+
+    ids = list(range(1, 101))
+    random.Random(os.getpid() ^ time.time_ns()).shuffle(ids)
+    for domain_id in ids:
+        handle = open(f"/tmp/suspension-test-ros-domain-{domain_id}.lock", "w")
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            handle.close()
+            continue
+        _DOMAIN_LOCK = handle
+        return domain_id
+    raise RuntimeError("all ROS domains 1..100 are held by other test sessions")
 
 
 if "SUSPENSION_TEST_DOMAIN_ID" not in os.environ:

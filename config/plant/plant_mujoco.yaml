@@ -7,6 +7,7 @@ plant_node:
     vehicle_file: config/vehicle/renault_scenic.yaml
     scenario_file: config/scenarios/step_reference.yaml
     tables: ""                         # e.g. config/plant/suspension_tables.yaml; "": linear spring
+    geometry_file: config/plant/mujoco_geometry.yaml  # mujoco backend only
     pacing: lockstep                  # lockstep | realtime
     lockstep_timeout_s: 0.5            # lockstep: wait for each answer this long, then count a timeout
     watchdog_timeout_s: 0.02           # realtime: fail-safe force after this long without a command

@@ -119,3 +119,16 @@ def test_node_exits_cleanly_on_sigterm(start_process) -> None:
     assert proc.proc.poll() is None, proc.output()
     assert proc.stop(signal.SIGTERM) == 0, proc.output()
     assert "Traceback" not in proc.output()
+
+
+def test_test_session_holds_its_ros_domain_exclusively() -> None:
+    """Another test session on this machine cannot take this session's ROS domain."""
+    import sys
+
+    domain = os.environ["ROS_DOMAIN_ID"]
+    assert os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") == "LOCALHOST"
+    probe = ("import fcntl, sys\nf = open(sys.argv[1], 'w')\n"
+             "fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)\n")
+    out = subprocess.run([sys.executable, "-c", probe, f"/tmp/suspension-test-ros-domain-{domain}.lock"],
+                         capture_output=True, text=True, timeout=30)
+    assert out.returncode != 0 and "BlockingIOError" in out.stderr

@@ -32,13 +32,14 @@ uint64 invalid_inputs
 uint64 saturated_updates
 uint64 failsafe_updates
 
-# Faults active now: bit flags, FAULT_* below.
+# Faults seen since the previous status (so that a fault shorter than the status
+# period is not missed): bit flags, FAULT_* below.
 uint32 fault_flags
 uint32 FAULT_INVALID_MEASUREMENT = 1   # NaN, infinite or out-of-range measurement
 uint32 FAULT_STALE_MEASUREMENT = 2     # no measurement within the timeout
 uint32 FAULT_STATE_DIVERGED = 4        # controller state not finite or beyond its bound
 uint32 FAULT_FORCE_SATURATED = 8       # force command clipped to the bound
-# True while the fail-safe passive damping force is applied.
+# True while the fail-safe passive damping force is applied (at publication).
 bool failsafe_active
 # Human-readable description of the active faults (empty when none).
 string fault_text

@@ -49,7 +49,8 @@ def test_analyze_writes_report_tables_and_figures(bags, tmp_path: Path, capsys) 
     assert code == 0
     printed = capsys.readouterr().out
     assert "passive" in printed and "soft" in printed and "a_w (Wk)" in printed
-    for name in ("time_series", "sprung_height", "sprung_accel", "deflection", "rho", "force", "psd"):
+    for name in ("time_series", "time_series_event", "sprung_height", "sprung_accel", "deflection", "rho",
+                 "force", "psd"):
         assert (out / f"{name}.png").read_bytes()[:8] == PNG_MAGIC
     rows = list(csv.DictReader((out / "kpis.csv").open()))
     assert [r["label"] for r in rows] == ["passive", "soft"]
@@ -58,6 +59,7 @@ def test_analyze_writes_report_tables_and_figures(bags, tmp_path: Path, capsys) 
     assert float(rows[1]["settling_time_s"]) == direct.settling_time_s and math.isfinite(direct.settling_time_s)
     report = (out / "report.md").read_text()
     assert "![time_series](time_series.png)" in report and "| soft |" in report
+    assert "![time_series_event](time_series_event.png)" in report  # zoomed on the step
     # the softer damper lets the chassis overshoot more (physics, not a fixed number)
     assert float(rows[1]["sprung_overshoot_m"]) > float(rows[0]["sprung_overshoot_m"])
 

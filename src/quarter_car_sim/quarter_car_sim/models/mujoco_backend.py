@@ -64,13 +64,21 @@ _TABLE_POINTS = 6001
 
 
 def default_geometry_file() -> Path:
-    """``config/plant/mujoco_geometry.yaml`` of the source tree this module belongs to."""
+    """``config/plant/mujoco_geometry.yaml``: from the current folder or ``$SUSPENSION_ROOT``
+    (:func:`quarter_car_sim.vehicle.resolve_path`), else from the source tree of this module."""
+    from quarter_car_sim.vehicle import ConfigError, resolve_path
+
+    relative = Path("config") / "plant" / "mujoco_geometry.yaml"
+    try:
+        return resolve_path(relative, field="geometry_file")
+    except ConfigError:
+        pass
     here = Path(__file__).resolve()
     for parent in here.parents:
-        candidate = parent / "config" / "plant" / "mujoco_geometry.yaml"
+        candidate = parent / relative
         if candidate.is_file():
             return candidate
-    raise FileNotFoundError("config/plant/mujoco_geometry.yaml not found above "
+    raise FileNotFoundError(f"{relative} not found in the current folder, $SUSPENSION_ROOT or above "
                             f"{here.parent}; pass geometry_file=")
 
 

@@ -58,6 +58,8 @@ PARAMETERS = {
     "vehicle_file": ("config/vehicle/renault_scenic.yaml", "Vehicle YAML file (relative: cwd, then $SUSPENSION_ROOT)", None, True),
     "scenario_file": ("config/scenarios/step_reference.yaml", "Scenario YAML file: road and duration", None, True),
     "tables": ("", "Nonlinear spring/damper table file; empty: linear spring", None, True),
+    "geometry_file": ("config/plant/mujoco_geometry.yaml",
+                      "MuJoCo backend: suspension geometry YAML (ignored by two_dof)", None, True),
     "pacing": ("lockstep", "lockstep (deterministic, as fast as the controller) | realtime (wall clock)", None, True),
     "lockstep_timeout_s": (0.5, "Lockstep: wait this long for the answer to a step, then count a timeout [s]",
                            _float_range(1e-4, 60.0), False),
@@ -131,6 +133,8 @@ class PlantNode(Node):
             tables = load_suspension_tables(_path_parameter(p, "tables"))
             tables.check_matches_vehicle(self.vehicle)
             options["tables"] = tables
+        if p["backend"] == "mujoco":
+            options["geometry_file"] = _path_parameter(p, "geometry_file")
         try:
             self.backend = make_backend(p["backend"], self.vehicle, self.scenario.road, **options)
         except ConfigError:

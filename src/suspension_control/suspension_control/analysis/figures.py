@@ -60,17 +60,32 @@ def _plot_series(ax: plt.Axes, runs: Sequence[RunData], accessor: object, ylabel
     ax.grid(True, alpha=0.3)
 
 
-def time_series_figures(runs: Sequence[RunData], output_dir: Path) -> list[Path]:
-    """The combined time-series figure and one PNG per signal; returns the files written."""
-    output_dir.mkdir(parents=True, exist_ok=True)
-    written = []
+def _combined_figure(runs: Sequence[RunData], path: Path, window_s: tuple[float, float] | None = None) -> Path:
     fig, axes = plt.subplots(len(TIME_SERIES), 1, sharex=True, figsize=(10, 12))
     for ax, (_, ylabel, accessor) in zip(axes, TIME_SERIES):
         _plot_series(ax, runs, accessor, ylabel)
     _legend(axes[0])
+    if window_s is not None:
+        axes[-1].set_xlim(*window_s)
+        axes[0].set_title(f"around the road event: {window_s[0]:.2f} s to {window_s[1]:.2f} s")
     axes[-1].set_xlabel("time [s]")
     fig.tight_layout()
-    written.append(_save(fig, output_dir / "time_series.png"))
+    return _save(fig, path)
+
+
+def time_series_figures(runs: Sequence[RunData], output_dir: Path, *,
+                        event_time_s: float | None = None, event_window_s: tuple[float, float] = (-0.25, 2.5)
+                        ) -> list[Path]:
+    """The combined time-series figure and one PNG per signal; returns the files written.
+
+    With ``event_time_s`` (the road step or bump), also the combined figure zoomed on
+    ``event_time_s + event_window_s`` (``time_series_event.png``).
+    """
+    output_dir.mkdir(parents=True, exist_ok=True)
+    written = [_combined_figure(runs, output_dir / "time_series.png")]
+    if event_time_s is not None and np.isfinite(event_time_s):
+        window = (event_time_s + event_window_s[0], event_time_s + event_window_s[1])
+        written.append(_combined_figure(runs, output_dir / "time_series_event.png", window))
     for stem, ylabel, accessor in TIME_SERIES:
         fig, ax = plt.subplots(figsize=(10, 4))
         _plot_series(ax, runs, accessor, ylabel)

@@ -118,7 +118,7 @@ def analyze_bags(paths: Sequence[str | Path], output_dir: str | Path, labels: Se
         return result
     output.mkdir(parents=True, exist_ok=True)
     if figures:
-        result.files += time_series_figures(result.runs, output)
+        result.files += time_series_figures(result.runs, output, event_time_s=result.kpis[0].step_time_s)
         result.files.append(psd_figure(result.runs, output))
     for name, text in (("kpis.csv", kpi_table_csv(result.kpis)), ("kpis.md", kpi_table_markdown(result.kpis)),
                        ("report.md", _report_markdown(result))):
