@@ -6,15 +6,16 @@ started by the tests inherit it.
 """
 from __future__ import annotations
 
+import atexit
 import os
 import random
-import signal
-import subprocess
 import time
 from pathlib import Path
 from typing import Callable, Iterator
 
 import pytest
+
+from suspension_control.experiment import ManagedProcess
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 CONFIG_DIR = REPO_ROOT / "config"
@@ -41,6 +42,7 @@ def _pick_domain_id() -> int:
             handle.close()
             continue
         _DOMAIN_LOCK = handle
+        atexit.register(handle.close)
         return domain_id
     raise RuntimeError("all ROS domains 1..100 are held by other test sessions")
 
@@ -73,49 +75,18 @@ def rclpy_context() -> Iterator[object]:
             rclpy.shutdown(context=context)
 
 
-class NodeProcess:
-    """A node started as a subprocess (normally through ``ros2 run``), output to a log file."""
-
-    def __init__(self, argv: list[str], log_path: Path, env: dict[str, str] | None = None) -> None:
-        self.argv = argv
-        self.log_path = log_path
-        self._log = open(log_path, "wb")
-        self.proc = subprocess.Popen(argv, stdout=self._log, stderr=subprocess.STDOUT,
-                                     env=env, start_new_session=True)
-
-    def output(self) -> str:
-        if not self._log.closed:
-            self._log.flush()
-        return self.log_path.read_text(errors="replace")
-
-    def wait(self, timeout: float) -> int:
-        return self.proc.wait(timeout=timeout)
-
-    def stop(self, sig: int = signal.SIGINT, timeout: float = 10.0) -> int:
-        """Send ``sig`` (Ctrl-C by default), wait, then kill the process group if needed."""
-        if self.proc.poll() is None:
-            try:
-                os.killpg(self.proc.pid, sig)
-            except ProcessLookupError:
-                pass
-            try:
-                self.proc.wait(timeout=timeout)
-            except subprocess.TimeoutExpired:
-                os.killpg(self.proc.pid, signal.SIGKILL)
-                self.proc.wait(timeout=5.0)
-        if not self._log.closed:
-            self._log.close()
-        return self.proc.returncode
-
-
 @pytest.fixture
-def start_process(tmp_path: Path) -> Iterator[Callable[..., NodeProcess]]:
-    """Start subprocesses (e.g. ``["ros2", "run", pkg, exe, ...]``); all are stopped at teardown."""
-    started: list[NodeProcess] = []
+def start_process(tmp_path: Path) -> Iterator[Callable[..., ManagedProcess]]:
+    """Start subprocesses (e.g. ``["ros2", "run", pkg, exe, ...]``); all are stopped at teardown.
 
-    def _start(argv: list[str], name: str | None = None, env: dict[str, str] | None = None) -> NodeProcess:
+    Each is a :class:`suspension_control.experiment.ManagedProcess` (output in a log file,
+    ``wait``, ``stop`` like Ctrl-C), the same class the closed-loop runs use.
+    """
+    started: list[ManagedProcess] = []
+
+    def _start(argv: list[str], name: str | None = None, env: dict[str, str] | None = None) -> ManagedProcess:
         label = name or Path(argv[3] if len(argv) > 3 and argv[:2] == ["ros2", "run"] else argv[0]).name
-        proc = NodeProcess(argv, tmp_path / f"{label}-{len(started)}.log", env=env)
+        proc = ManagedProcess(argv, tmp_path / f"{label}-{len(started)}.log", env=env, name=label)
         started.append(proc)
         return proc
 

@@ -196,10 +196,20 @@ def test_sigkill_leaves_a_file_whose_complete_chunks_read(tmp_path: Path, start_
     publishers.wait_matched(recorder)
     time.sleep(0.3)
     stop = threading.Event()
-    worker = threading.Thread(target=publishers.publish, args=(5000, 0, stop))
+    worker = threading.Thread(target=publishers.publish, args=(30000, 0, stop))
     worker.start()
-    time.sleep(2.0)
-    recorder.proc.send_signal(signal.SIGKILL)                  # while messages keep coming
+    # Kill once complete chunks hold at least 500 messages (on a loaded machine that takes
+    # longer than the ~0.5 s it takes on a quiet one), while messages keep coming.
+    deadline = time.monotonic() + 30.0
+    while time.monotonic() < deadline:
+        time.sleep(0.2)
+        if bag.exists() and bag.stat().st_size > 0:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", BagDamagedWarning)
+                if len(read_bag(bag).topic_messages(TOPICS[0])) >= 500:
+                    break
+    assert worker.is_alive(), "the publishers finished before the recorder had flushed 500 messages"
+    recorder.proc.send_signal(signal.SIGKILL)
     recorder.proc.wait(timeout=10)
     stop.set()
     worker.join(10)

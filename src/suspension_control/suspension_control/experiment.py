@@ -71,14 +71,21 @@ class RunResult:
     plant_output: str
 
 
-class _Proc:
-    def __init__(self, name: str, argv: list[str], log_path: Path, env: Mapping[str, str]) -> None:
-        self.name = name
+class ManagedProcess:
+    """A subprocess in a session of its own, its output in a log file, stopped like Ctrl-C.
+
+    Used by the closed-loop runs here and by the test fixtures (``tests/conftest.py``).
+    """
+
+    def __init__(self, argv: list[str], log_path: Path, env: Mapping[str, str] | None = None,
+                 name: str | None = None) -> None:
+        self.name = name or Path(argv[0]).name
         self.argv = argv
         self.log_path = log_path
         self._log = open(log_path, "wb")
         self.proc = subprocess.Popen(argv, stdout=self._log, stderr=subprocess.STDOUT,
-                                     stdin=subprocess.DEVNULL, env=dict(env), start_new_session=True)
+                                     stdin=subprocess.DEVNULL, env=None if env is None else dict(env),
+                                     start_new_session=True)
 
     def output(self) -> str:
         if not self._log.closed:
@@ -91,14 +98,18 @@ class _Proc:
     def running(self) -> bool:
         return self.proc.poll() is None
 
-    def stop(self, sig: int = signal.SIGINT, timeout_s: float = 10.0) -> int:
+    def wait(self, timeout: float) -> int:
+        return self.proc.wait(timeout=timeout)
+
+    def stop(self, sig: int = signal.SIGINT, timeout: float = 10.0) -> int:
+        """Send ``sig`` to the process group, wait, then SIGKILL it if needed; the exit code."""
         if self.running():
             try:
                 os.killpg(self.proc.pid, sig)
             except ProcessLookupError:
                 pass
             try:
-                self.proc.wait(timeout=timeout_s)
+                self.proc.wait(timeout=timeout)
             except subprocess.TimeoutExpired:
                 os.killpg(self.proc.pid, signal.SIGKILL)
                 self.proc.wait(timeout=5.0)
@@ -130,10 +141,10 @@ def run_closed_loop(spec: RunSpec, env: Mapping[str, str] | None = None,
     spec.bag_path.parent.mkdir(parents=True, exist_ok=True)
     if spec.bag_path.exists():
         spec.bag_path.unlink()
-    procs: list[_Proc] = []
+    procs: list[ManagedProcess] = []
 
-    def start(name: str, node: NodeSpec) -> _Proc:
-        proc = _Proc(name, node.argv(), spec.log_dir / f"{spec.label}-{name}.log", env)
+    def start(name: str, node: NodeSpec) -> ManagedProcess:
+        proc = ManagedProcess(node.argv(), spec.log_dir / f"{spec.label}-{name}.log", env, name)
         procs.append(proc)
         return proc
 
