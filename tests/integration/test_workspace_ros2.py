@@ -132,3 +132,32 @@ def test_test_session_holds_its_ros_domain_exclusively() -> None:
     out = subprocess.run([sys.executable, "-c", probe, f"/tmp/suspension-test-ros-domain-{domain}.lock"],
                          capture_output=True, text=True, timeout=30)
     assert out.returncode != 0 and "BlockingIOError" in out.stderr
+
+
+def test_stand_in_defers_to_a_real_ros2cli(tmp_path) -> None:
+    """With a real `ros2` on PATH the stand-in runs that one, with the same arguments."""
+    real_bin = tmp_path / "real"
+    real_bin.mkdir()
+    fake = real_bin / "ros2"
+    fake.write_text("#!/bin/sh\necho \"real ros2cli: $*\"\n")
+    fake.chmod(0o755)
+    stand_in = os.path.join(os.environ["SUSPENSION_ROOT"], "tools", "ros2cli", "ros2")
+    env = dict(os.environ, PATH=f"{os.path.dirname(stand_in)}:{real_bin}:{os.environ['PATH']}")
+    out = subprocess.run([stand_in, "topic", "list"], capture_output=True, text=True, env=env, timeout=30)
+    assert out.returncode == 0 and out.stdout.strip() == "real ros2cli: topic list"
+
+
+def test_env_sh_does_not_put_the_stand_in_before_a_real_ros2(tmp_path) -> None:
+    real_bin = tmp_path / "real"
+    real_bin.mkdir()
+    (real_bin / "ros2").write_text("#!/bin/sh\necho real\n")
+    (real_bin / "ros2").chmod(0o755)
+    root = os.environ["SUSPENSION_ROOT"]
+    script = f"export PATH={real_bin}:$PATH; source {root}/ros2_ws/env.sh; command -v ros2; echo $PATH"
+    env = {k: v for k, v in os.environ.items() if k not in ("VIRTUAL_ENV",)}
+    env["PATH"] = ":".join(p for p in env["PATH"].split(":") if not p.endswith("tools/ros2cli"))
+    out = subprocess.run(["bash", "-c", script], capture_output=True, text=True, env=env, timeout=30)
+    assert out.returncode == 0, out.stderr
+    found, path = out.stdout.split()
+    assert found == str(real_bin / "ros2")
+    assert "tools/ros2cli" not in path  # the stand-in is not added at all
