@@ -20,12 +20,12 @@ from typing import Any, Optional
 import rclpy
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
-from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
-from rclpy.experimental.events_executor import EventsExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from suspension_msgs.msg import ControllerStatus, ForceCommand, PlantMeasurement
 
+from suspension_control.nodes.executors import make_executor
 from suspension_control.runtime.configuration import (PARAMETERS, SPECS, SetupError, build_controller,
                                                       check_value)
 from suspension_control.runtime.loop import PeriodicLoop, WindowStatistics
@@ -222,13 +222,6 @@ class ControllerNode(Node):
             self._reader_node = None
 
 
-def make_executor(context) -> Executor:
-    """The executor of the node: EventsExecutor (cheaper per callback) unless SUSPENSION_EXECUTOR=single."""
-    if os.environ.get("SUSPENSION_EXECUTOR", "events") == "single":
-        return SingleThreadedExecutor(context=context)
-    return EventsExecutor(context=context)
-
-
 def main(args: Optional[list[str]] = None) -> int:
     """Run the node until Ctrl-C or SIGTERM; 1 when the configuration is refused."""
     rclpy.init(args=args)
@@ -239,7 +232,8 @@ def main(args: Optional[list[str]] = None) -> int:
         print(f"controller_node: refusing to start: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 1
-    executor = make_executor(node.context)
+    # SUSPENSION_EXECUTOR=single switches to the SingleThreadedExecutor (for comparisons).
+    executor = make_executor(node.context, os.environ.get("SUSPENSION_EXECUTOR", "events"))
     executor.add_node(node)
     try:
         # spin_once with a timeout: EventsExecutor.spin() can miss a shutdown (runtime-facts.md).

@@ -19,10 +19,11 @@ from typing import Any, Sequence
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from suspension_control.nodes.executors import make_executor
 from suspension_control.recording import (BagSummary, BagWriteError, BagWriter, QosProfile,
                                           UnknownMessageTypeError, lookup_definition, normalize_type_name)
 
@@ -221,22 +222,11 @@ class RecorderNode(Node):
         return self._bag.close({"recorder": "suspension_control recorder"})
 
 
-def _make_executor(node: RecorderNode) -> Any:
-    # The events executor costs about a third of the single-threaded one per callback
-    # (docs/runtime-facts: 10 % against 30 % CPU at 1 kHz), so it keeps up with higher
-    # rates. Only its spin_once(timeout) loop is used: spin() without timeout can hang.
-    if node.get_parameter("executor").value == "events":
-        from rclpy.experimental.events_executor import EventsExecutor
-
-        return EventsExecutor(context=node.context)
-    return SingleThreadedExecutor(context=node.context)
-
-
 def spin_recorder(node: RecorderNode, duration_s: float | None = None,
                   stop_event: threading.Event | None = None) -> BagSummary:
     """Spin ``node`` until it stops by itself, ``duration_s`` passes, ``stop_event`` is set or
     the context shuts down (Ctrl-C, SIGTERM); then close the bag and return its summary."""
-    executor = _make_executor(node)
+    executor = make_executor(node.context, node.get_parameter("executor").value)
     executor.add_node(node)
     deadline = None if duration_s is None else time.monotonic() + duration_s
     try:

@@ -15,6 +15,8 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from suspension_msgs.msg import ForceCommand, PlantMeasurement
 
+from suspension_control.nodes.executors import make_executor
+
 # docs/interfaces.md: measurement and command QoS.
 SAMPLE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=100)
 
@@ -52,11 +54,15 @@ class Responder(Node):
 def main(args: list[str] | None = None) -> None:
     rclpy.init(args=args)
     node = Responder()
+    executor = make_executor(node.context)
+    executor.add_node(node)
     try:
-        rclpy.spin(node)
+        while rclpy.ok(context=node.context):
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        executor.shutdown()
         node.get_logger().info(f"answered {node.answered} measurements")
         node.destroy_node()
         rclpy.try_shutdown()

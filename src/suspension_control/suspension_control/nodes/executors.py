@@ -1,0 +1,23 @@
+"""The rclpy executor the project's nodes spin with.
+
+The EventsExecutor costs about a third of the SingleThreadedExecutor per callback
+(runtime-facts.md: 10 % against 30 % CPU at 1 kHz), so it is the default. It is only
+driven by ``spin_once(timeout)`` loops: its ``spin()`` can miss a shutdown and hang.
+"""
+from __future__ import annotations
+
+from rclpy.context import Context
+from rclpy.executors import Executor, SingleThreadedExecutor
+
+EXECUTOR_KINDS = ("events", "single")
+
+
+def make_executor(context: Context, kind: str = "events") -> Executor:
+    """An executor of ``kind`` ("events": EventsExecutor, "single": SingleThreadedExecutor)."""
+    if kind == "events":
+        from rclpy.experimental.events_executor import EventsExecutor
+
+        return EventsExecutor(context=context)
+    if kind == "single":
+        return SingleThreadedExecutor(context=context)
+    raise ValueError(f"executor kind must be one of {', '.join(EXECUTOR_KINDS)}, got {kind!r}")
