@@ -14,7 +14,7 @@ from suspension_control.design.hinf_norm import frequency_response
 REPO = Path(__file__).resolve().parents[3]
 
 
-@pytest.mark.parametrize("name", ["lti_comfort", "lti_roadholding", "lpv"])
+@pytest.mark.parametrize("name", ["lti_comfort", "lti_roadholding", "lpv", "lpv_optima"])
 def test_shipped_file_is_regenerated(tmp_path: Path, name: str, capsys) -> None:
     out = tmp_path / f"{name}.yaml"
     assert synthesize_main([str(REPO / "config" / "design" / f"{name}.yaml"), "--output", str(out)]) == 0

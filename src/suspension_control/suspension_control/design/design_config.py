@@ -2,7 +2,11 @@
 
 A design file names the vehicle, the weights with their unit convention, either a fixed
 (rho1, rho2) (LTI design) or a scheduling box (polytopic LPV design), the synthesis
-options and the discretization. :func:`synthesize_design` turns it into a verified
+options and the discretization. In a scheduling box each rho is a scheduling parameter,
+a number, ``1 - rho1``, or, with a single scheduling parameter p (any name, e.g.
+``theta``), linear in it: ``{at_min: a, at_max: b}`` is a at p = min and b at p = max.
+Only the weight output gains depend on (rho1, rho2) and they are linear in rho, so the
+generalized plant stays affine in p and the vertex design covers every p in between. :func:`synthesize_design` turns it into a verified
 :class:`~.controller_file.VertexControllerSet`. Plain Python, no ROS.
 """
 from __future__ import annotations
@@ -23,8 +27,10 @@ from .polytope import vertex_coordinates
 from .weights import WeightParameters, generalized_plant
 
 RHO_NAMES: tuple[str, str] = ("rho1", "rho2")
-#: The only dependent-rho expression supported besides a fixed number.
+#: The only dependent-rho expression supported besides a fixed number and a linear map.
 COMPLEMENT = "1 - rho1"
+#: Keys of a rho given as linear in the (single) scheduling parameter.
+LINEAR_KEYS: tuple[str, str] = ("at_min", "at_max")
 
 
 @dataclass(frozen=True)
@@ -40,7 +46,8 @@ class DesignSpec:
     parameters : dict
         Scheduling parameters ``{name: (min, max)}`` in vertex-bit order; empty for LTI.
     fixed : dict
-        The rho values that are not scheduling parameters: a number, or ``"1 - rho1"``.
+        The rho values that are neither scheduling parameters nor linear maps: a number,
+        or ``"1 - rho1"``.
     gamma_relaxation : float
         Relative gamma relaxation of the re-solve (0 = minimal-gamma controllers).
     sample_time_s : float
@@ -49,6 +56,8 @@ class DesignSpec:
         Where ``synthesize`` writes the controller file by default.
     source : str
         The design file.
+    linear : dict
+        The rho values linear in the single scheduling parameter: ``{rho: (at_min, at_max)}``.
     """
 
     name: str
@@ -62,10 +71,15 @@ class DesignSpec:
     output: Path | None = None
     source: str = "<mapping>"
     c0_n_s_per_m: float = field(default=float("nan"))
+    linear: dict = field(default_factory=dict)
 
     def rho_at(self, point: Mapping[str, float]) -> tuple[float, float]:
         """(rho1, rho2) at a scheduling point ``{name: value}``."""
         values = dict(point)
+        for name, (at_min, at_max) in self.linear.items():
+            (parameter, (low, high)), = self.parameters.items()
+            s = (float(point[parameter]) - low) / (high - low)
+            values[name] = at_min + s * (at_max - at_min)
         for name, rule in self.fixed.items():
             if rule != COMPLEMENT:
                 values[name] = float(rule)
@@ -76,8 +90,14 @@ class DesignSpec:
 
     def scheduling_metadata(self) -> dict[str, Any]:
         """The scheduling part of the controller-file metadata (hashed)."""
-        return {"parameters": {k: [float(a), float(b)] for k, (a, b) in self.parameters.items()},
-                "fixed": {k: (v if isinstance(v, str) else float(v)) for k, v in self.fixed.items()}}
+        meta: dict[str, Any] = {
+            "parameters": {k: [float(a), float(b)] for k, (a, b) in self.parameters.items()},
+            "fixed": {k: (v if isinstance(v, str) else float(v)) for k, v in self.fixed.items()}}
+        if self.linear:  # only when used, so the hashes of the other designs are unchanged
+            (parameter,) = self.parameters
+            meta["linear"] = {k: {"parameter": parameter, "at_min": float(a), "at_max": float(b)}
+                              for k, (a, b) in self.linear.items()}
+        return meta
 
 
 def _number(data: Mapping, key: str, source: str, prefix: str, default: float | None = None) -> float:
@@ -120,6 +140,7 @@ def load_design(path: str | Path) -> DesignSpec:
     weights = WeightParameters.from_mapping(d.get("weights", {}), source=source, prefix="design.weights")
     parameters: dict[str, tuple[float, float]] = {}
     fixed: dict[str, Any] = {}
+    linear: dict[str, tuple[float, float]] = {}
     if ("rho" in d) == ("scheduling" in d):
         raise ConfigError(source, "design.rho", "give exactly one of 'rho' (LTI design) or 'scheduling' (LPV design)")
     if "rho" in d:
@@ -135,15 +156,21 @@ def load_design(path: str | Path) -> DesignSpec:
         unknown = sorted(set(sched) - {"parameters", *RHO_NAMES})
         if unknown:
             raise ConfigError(source, f"design.scheduling.{unknown[0]}", "unknown field")
-        for key, bounds in sched["parameters"].items():
+        sched_params = sched["parameters"]
+        for key, bounds in sched_params.items():
             where = f"design.scheduling.parameters.{key}"
-            if key not in RHO_NAMES:
-                raise ConfigError(source, where, f"unknown scheduling parameter (known: {', '.join(RHO_NAMES)})")
+            if not isinstance(key, str) or not key.isidentifier():
+                raise ConfigError(source, where, "expected a parameter name (rho1, rho2, or a name such as theta)")
+            if key not in RHO_NAMES and len(sched_params) != 1:
+                raise ConfigError(source, where, f"a parameter other than {', '.join(RHO_NAMES)} must be the only "
+                                                 "scheduling parameter (rho1 and rho2 are linear in it)")
             if (not isinstance(bounds, list) or len(bounds) != 2
                     or any(isinstance(b, bool) or not isinstance(b, (int, float)) or not math.isfinite(b) for b in bounds)):
                 raise ConfigError(source, where, "expected [min, max] (finite numbers)")
-            if not 0.0 < bounds[0] < bounds[1]:
+            if key in RHO_NAMES and not 0.0 < bounds[0] < bounds[1]:
                 raise ConfigError(source, where, f"expected 0 < min < max, got {bounds}")
+            if not bounds[0] < bounds[1]:
+                raise ConfigError(source, where, f"expected min < max, got {bounds}")
             parameters[key] = (float(bounds[0]), float(bounds[1]))
         for key in RHO_NAMES:
             if key in parameters:
@@ -151,13 +178,33 @@ def load_design(path: str | Path) -> DesignSpec:
                     raise ConfigError(source, f"design.scheduling.{key}", "is a scheduling parameter already")
                 continue
             rule = sched.get(key)
+            where = f"design.scheduling.{key}"
             if rule == COMPLEMENT and key == "rho2" and "rho1" in parameters:
                 fixed[key] = COMPLEMENT
             elif isinstance(rule, (int, float)) and not isinstance(rule, bool) and math.isfinite(rule):
                 fixed[key] = float(rule)
+            elif isinstance(rule, Mapping):
+                if len(parameters) != 1:
+                    raise ConfigError(source, where, "a linear map needs exactly one scheduling parameter")
+                extra = sorted(set(rule) - set(LINEAR_KEYS), key=str)
+                if extra:
+                    raise ConfigError(source, f"{where}.{extra[0]}",
+                                      f"unknown field (known: {', '.join(LINEAR_KEYS)})")
+                ends = tuple(_number(rule, end, source, where + ".") for end in LINEAR_KEYS)
+                for end, value in zip(LINEAR_KEYS, ends):
+                    if not value > 0.0:
+                        raise ConfigError(source, f"{where}.{end}",
+                                          f"must be > 0 (a zero weight makes the problem singular), got {value}")
+                linear[key] = ends
             else:
-                raise ConfigError(source, f"design.scheduling.{key}",
-                                  f"expected a number or '{COMPLEMENT}' (rho2 only, with rho1 scheduled), got {rule!r}")
+                raise ConfigError(source, where,
+                                  f"expected a number, {{at_min: <number>, at_max: <number>}} (linear in the "
+                                  f"scheduling parameter) or '{COMPLEMENT}' (rho2 only, with rho1 scheduled), "
+                                  f"got {rule!r}")
+        unused = [key for key in parameters if key not in RHO_NAMES and not linear]
+        if unused:
+            raise ConfigError(source, f"design.scheduling.parameters.{unused[0]}",
+                              "enters neither rho1 nor rho2: give rho1 and/or rho2 as {at_min, at_max}")
     for key, value in fixed.items():
         if isinstance(value, float) and not value > 0.0:
             raise ConfigError(source, f"design.rho.{key}", f"must be > 0 (a zero weight makes the problem singular), got {value}")
@@ -185,7 +232,7 @@ def load_design(path: str | Path) -> DesignSpec:
     return DesignSpec(name=name, vehicle=vehicle, weights=weights, parameters=parameters, fixed=fixed,
                       gamma_relaxation=relax, sample_time_s=sample_time, discretization=method,
                       output=(path.parent / output).resolve() if output else None, source=source,
-                      c0_n_s_per_m=vehicle.damping_n_s_m)
+                      c0_n_s_per_m=vehicle.damping_n_s_m, linear=linear)
 
 
 def synthesize_design(spec: DesignSpec) -> tuple[VertexControllerSet, SynthesisResult]:

@@ -273,8 +273,9 @@ def _build_hinf(v: Mapping[str, Any], name: str, base_dir: Optional[Path], setti
     if name == "lti" and vertex_set.n_params != 0:
         raise SetupError(source, f"strategy 'lti' needs a one-vertex file, this one has {len(vertex_set.vertices)} "
                                  f"vertices over {', '.join(vertex_set.parameter_names)}")
-    if name == "lpv" and tuple(vertex_set.parameter_names) != ("rho1",):
-        raise SetupError(source, f"strategy 'lpv' needs a file scheduled by rho1, this one has parameters "
+    if name == "lpv" and vertex_set.n_params != 1:
+        raise SetupError(source, f"strategy 'lpv' needs a file with one scheduling parameter (rho1, or e.g. theta "
+                                 f"with rho1 and rho2 linear in it), this one has parameters "
                                  f"{list(vertex_set.parameter_names)}")
     if not math.isclose(vertex_set.sample_time_s, settings.sample_time_s, rel_tol=1e-9):
         raise SetupError(source, f"field 'sample_time_s': {vertex_set.sample_time_s} s differs from the node's "

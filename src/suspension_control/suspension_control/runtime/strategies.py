@@ -135,8 +135,9 @@ class SkyhookStrategy:
 class HinfStrategy:
     """H-infinity law ``u = u_hinf(rho) - c0 z_def'`` from a vertex-controller set.
 
-    One vertex (no scheduling parameter): the LTI controller. Two vertices over rho1:
-    the LPV controller scheduled by a :class:`DeflectionScheduler`.
+    One vertex (no scheduling parameter): the LTI controller. Two vertices over one
+    parameter (rho1, or e.g. theta with rho1 and rho2 linear in it): the LPV controller
+    scheduled by a :class:`DeflectionScheduler`, whose value is that parameter.
 
     Parameters
     ----------
@@ -159,8 +160,8 @@ class HinfStrategy:
         if n_params == 0:
             if scheduler is not None:
                 raise ValueError("an LTI controller (no scheduling parameter) takes no scheduler")
-        elif tuple(vertex_set.parameter_names) != ("rho1",):
-            raise ValueError(f"the runtime schedules rho1 only, the file has parameters {vertex_set.parameter_names}")
+        elif n_params != 1:
+            raise ValueError(f"the runtime schedules one parameter, the file has parameters {vertex_set.parameter_names}")
         elif scheduler is None:
             raise ValueError("an LPV controller needs a scheduler")
         self.name = "lti" if n_params == 0 else "lpv"
@@ -176,7 +177,7 @@ class HinfStrategy:
             low, high = float(bounds[0, 0]), float(bounds[0, 1])
             if scheduler.settings.rho_min < low or scheduler.settings.rho_max > high:
                 raise ValueError(f"schedule range [{scheduler.settings.rho_min}, {scheduler.settings.rho_max}] "
-                                 f"is outside the controller's rho1 bounds [{low}, {high}]")
+                                 f"is outside the controller's {vertex_set.parameter_names[0]} bounds [{low}, {high}]")
             # The polytope weights are affine in rho for one parameter, so two calls of the
             # design's polytope_weights at the bounds give them exactly; evaluating it per
             # update would cost about 12 us, this costs well under 1 us.

@@ -1,0 +1,34 @@
+# LPV H-infinity controller between the two J_v optima (config/design/lpv_optima.yaml),
+# scheduled by the deflection (method.md Sections 4-5). The scheduled value is the file's
+# parameter theta (rho_min/rho_max, and rho in ForceCommand/ControllerStatus, are theta):
+# theta = 1 (comfort optimum, rho = (0.15, 0.1)) while |z_def| <= 30 % of the travel bound
+# on its side, falling linearly to theta = 0 (road-holding optimum, rho = (0.8, 1.0)) at
+# 70 %; comfort back after the bump with a 0.2 s first-order release.
+controller_node:
+  ros__parameters:
+    strategy: lpv
+    controller_file: config/controllers/lpv_optima.yaml
+    rho_min: 0.0
+    rho_max: 1.0
+    schedule_comfort_fraction: 0.3
+    schedule_limit_fraction: 0.7
+    rho_attack_time_constant_s: 0.0      # toward deflection control at once
+    rho_release_time_constant_s: 0.2     # back to comfort smoothly
+    rho_rate_limit_per_s: 0.0            # no rate limit (the polytopic design allows any rate)
+    anti_windup: auto               # conditioned (Hanus) when the file allows it, else none
+    divergence_force_factor: 10.0   # |C x| (state part of u_hinf) > 10 * force_limit_n: diverged
+    vehicle_file: config/vehicle/renault_scenic.yaml
+    mode: realtime                  # realtime (own 1 kHz loop) or lockstep (one update per measurement)
+    sample_time_s: 0.001
+    measurement_topic: /suspension/measurement
+    command_topic: /suspension/force_command
+    status_topic: /suspension/controller_status
+    status_rate_hz: 10.0
+    force_limit_n: 3000.0           # command bound +- [N]
+    failsafe_damping_n_s_m: 1500.0  # fail-safe passive damper [N s/m] (the reference c)
+    stale_timeout_s: 0.02           # real-time mode: no measurement for 20 ms = stale
+    deflection_margin_m: 0.02       # out of range beyond the travel bounds by more than this
+    max_deflection_rate_m_s: 5.0
+    max_sprung_accel_m_s2: 200.0
+    recovery_samples: 20            # good samples before the strategy takes over again
+    transfer_time_s: 0.1            # bumpless transfer: adds <= 2 * 3000 N * 1 ms / 0.1 s = 60 N per sample
