@@ -125,3 +125,16 @@ def test_non_optimal_solver_result_is_an_error(vehicle, weights_kn) -> None:
 
     with pytest.raises(SynthesisError, match="not optimal"):
         synthesize_lti(generalized_plant(vehicle, weights_kn, 0.5, 0.5), solver_options={"max_iter": 3})
+
+
+@pytest.mark.parametrize("vertex_rhos", [[(0.15, 0.1)], [(0.9, 1.0)], [(0.1, 0.9), (0.9, 0.1)]])
+def test_reduced_lmis_reach_the_full_lmi_optimum(vehicle, weights_kn, vertex_rhos) -> None:
+    # Relaxation 0 solves the two sub-LMIs with Ah eliminated; a relaxed call still solves
+    # the full LMI first and reports that minimal gamma as gamma_optimal.
+    plants = [generalized_plant(vehicle, weights_kn, *rho) for rho in vertex_rhos]
+    reduced = synthesize_polytopic(plants)
+    full = synthesize_polytopic(plants, gamma_relaxation=0.02)
+    assert reduced.gamma == pytest.approx(full.gamma_optimal, rel=1e-3)  # solver accuracy: measured <= 4e-4
+    for plant, controller in zip(plants, reduced.controllers):
+        loop = closed_loop(plant, controller)
+        assert loop.is_stable() and hinf_norm(loop)[0] <= reduced.gamma * (1 + 1e-3)

@@ -11,6 +11,10 @@ gamma,
 
     [X I; I Y] > 0.
 
+The minimal-gamma design (no relaxation) solves the equivalent pair of principal sub-LMIs
+without the Ah row/column pairs (projection lemma; Ah rebuilt by :func:`_eliminated_ah`),
+which halves the solver time; the relaxed design solves the full LMI (see _LmiProblem).
+
 B2, C2, D12, D21 must be equal at every vertex and D22 = 0. The vertex controllers are
 rebuilt from an SVD of ``I - X Y = M N'`` and share one state basis, so their convex
 blend is the LPV controller. Every returned controller is verified: the closed loop is
@@ -185,7 +189,7 @@ class _LmiProblem:
         self.gamma_cap = cp.Parameter(nonneg=True)
         self.margin = cp.Parameter(nonneg=True)
         X, Y, g = self.X, self.Y, self.gamma
-        constraints = []
+        reduced, full = [], []
         for i in range(n_vertices):
             A, B1, C1, D11 = self.A[i], self.B1[i], self.C1[i], self.D11[i]
             Ah, Bh, Ch, Dh = self.Ah[i], self.Bh[i], self.Ch[i], self.Dh[i]
@@ -199,29 +203,39 @@ class _LmiProblem:
             m41 = C1 @ X + D12 @ Ch
             m42 = C1 + D12 @ Dh @ C2
             m43 = D11 + D12 @ Dh @ D21
+            # Symmetrize explicitly: cvxpy checks symmetry of PSD constraints numerically.
             big = cp.bmat([
                 [m11, m21.T, m31.T, m41.T],
                 [m21, m22, m32.T, m42.T],
                 [m31, m32, -g * np.eye(n_w), m43.T],
                 [m41, m42, m43, -g * np.eye(n_z)],
             ])
-            size = 2 * n + n_w + n_z
-            # Symmetrize explicitly: cvxpy checks symmetry of PSD constraints numerically.
-            constraints.append(0.5 * (big + big.T) << -self.margin * np.eye(size))
+            full.append(0.5 * (big + big.T) << -self.margin * np.eye(2 * n + n_w + n_z))
+            # Ah appears only, and free, in the (2, 1) block, so (projection lemma) the full
+            # LMI holds for some Ah iff its two principal sub-LMIs without row/column 2 and
+            # without row/column 1 hold: the same minimal gamma with two cones of size
+            # n + n_w + n_z instead of one of 2n + n_w + n_z and no Ah variables (about half
+            # the Clarabel time, docs/design.md Timings). Ah is rebuilt by _eliminated_ah.
+            for mjj, m3j, m4j in ((m11, m31, m41), (m22, m32, m42)):
+                block = cp.bmat([[mjj, m3j.T, m4j.T], [m3j, -g * np.eye(n_w), m43.T], [m4j, m43, -g * np.eye(n_z)]])
+                reduced.append(0.5 * (block + block.T) << -self.margin * np.eye(n + n_w + n_z))
         coupling = cp.bmat([[X, np.eye(n)], [np.eye(n), Y]])
         self.coupling_margin = cp.Variable()
-        self.base_constraints = constraints + [0.5 * (coupling + coupling.T) >> self.margin * np.eye(2 * n)]
-        self.minimize_gamma = cp.Problem(cp.Minimize(g), self.base_constraints)
+        coupling_ok = 0.5 * (coupling + coupling.T) >> self.margin * np.eye(2 * n)
+        # The relaxed path keeps the full LMI in both solves: its trace cap comes from the
+        # (X, Y) of the first solve, which the minimal gamma does not fix uniquely, and where
+        # the interior point ends depends on the barrier, i.e. on the form of the LMI
+        # (measured: with either solve reduced, the shipped controller files are not
+        # reproduced within the 1 % of tests/unit/design/test_regenerate.py).
+        self.minimize_gamma = cp.Problem(cp.Minimize(g), full + [coupling_ok])
+        self.minimize_gamma_reduced = cp.Problem(cp.Minimize(g), reduced + [coupling_ok])
         # Relaxed re-solve: gamma capped, maximize the margin of [X I; I Y] (keeps I - XY
         # away from singular: smaller controller matrices, slower controller poles) with the
         # trace of X + Y capped so that the margin cannot grow by inflating X and Y.
         self.trace_cap = cp.Parameter(nonneg=True)
-        self.relaxed = cp.Problem(
-            cp.Maximize(self.coupling_margin),
-            constraints + [g <= self.gamma_cap,
-                           0.5 * (coupling + coupling.T) >> self.coupling_margin * np.eye(2 * n),
-                           cp.trace(X) + cp.trace(Y) <= self.trace_cap],
-        )
+        relaxed_rest = [g <= self.gamma_cap, 0.5 * (coupling + coupling.T) >> self.coupling_margin * np.eye(2 * n),
+                        cp.trace(X) + cp.trace(Y) <= self.trace_cap]
+        self.relaxed = cp.Problem(cp.Maximize(self.coupling_margin), full + relaxed_rest)
 
 
 _CACHE: dict[tuple, _LmiProblem] = {}
@@ -331,16 +345,18 @@ def _solve_scaled(plants, T: np.ndarray, sw: float, gamma_relaxation: float, sol
     options: dict = dict(CLARABEL_OPTIONS)
     options.update(solver_options or {})
     setup, solve = 0.0, 0.0
+    # Minimal gamma only: the reduced LMIs (same optimum, about half the solver time).
+    first = problem.minimize_gamma if gamma_relaxation > 0.0 else problem.minimize_gamma_reduced
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # an inaccurate solve is reported by its status below
         try:
-            problem.minimize_gamma.solve(solver=cp.CLARABEL, **options)
+            first.solve(solver=cp.CLARABEL, **options)
         except cp.error.SolverError as exc:
             raise SynthesisError(f"solver failed: {exc}") from exc
-    stats = problem.minimize_gamma.solver_stats
+    stats = first.solver_stats
     solve += float(stats.solve_time or 0.0)
     setup += time.perf_counter() - t0 - float(stats.solve_time or 0.0)
-    status = problem.minimize_gamma.status
+    status = first.status
     if status != cp.OPTIMAL:
         raise SynthesisError(f"LMI solver status {status!r} (not optimal)")
     gamma_opt = float(problem.gamma.value) / sw
@@ -364,8 +380,13 @@ def _solve_scaled(plants, T: np.ndarray, sw: float, gamma_relaxation: float, sol
         gamma = (1.0 + gamma_relaxation) * gamma_opt
     X, Y = problem.X.value, problem.Y.value
     X, Y = 0.5 * (X + X.T), 0.5 * (Y + Y.T)
-    scaled_controllers, cond = _reconstruct(scaled, X, Y, [v.value for v in problem.Ah], [v.value for v in problem.Bh],
-                                            [v.value for v in problem.Ch], [v.value for v in problem.Dh])
+    Bh, Ch, Dh = [v.value for v in problem.Bh], [v.value for v in problem.Ch], [v.value for v in problem.Dh]
+    if gamma_relaxation > 0.0:
+        Ah = [v.value for v in problem.Ah]
+    else:
+        gamma_scaled = float(problem.gamma.value)
+        Ah = [_eliminated_ah(p, X, Y, bh, ch, dh, gamma_scaled) for p, bh, ch, dh in zip(scaled, Bh, Ch, Dh)]
+    scaled_controllers, cond = _reconstruct(scaled, X, Y, Ah, Bh, Ch, Dh)
     controllers = scaled_controllers
     cond["max_controller_gain"] = float(max(np.abs(np.block([[k.A, k.B], [k.C, k.D]])).max() for k in controllers))
     norms = []
@@ -381,6 +402,22 @@ def _solve_scaled(plants, T: np.ndarray, sw: float, gamma_relaxation: float, sol
         norms.append(value)
     return SynthesisResult(gamma=gamma, gamma_optimal=gamma_opt, controllers=controllers, closed_loop_norms=norms,
                            status="optimal", setup_time_s=setup, solve_time_s=solve, conditioning=cond)
+
+
+def _eliminated_ah(p: GeneralizedPlant, X, Y, Bh, Ch, Dh, gamma: float) -> np.ndarray:
+    """The Ah that completes the two solved sub-LMIs into the full Bounded Real LMI.
+
+    With the full LMI written ``[[P11, Z', Q1'], [Z, P22, Q2'], [Q1, Q2, R]]`` (Z the (2, 1)
+    block ``Ah + (A + B2 Dh C2)'``, R the gamma block, negative definite), choosing
+    ``Z = Q2' R^-1 Q1`` zeroes the off-diagonal block of the Schur complement of R, whose
+    diagonal blocks are the Schur complements of the two sub-LMIs: negative definite.
+    """
+    n_w, n_z = p.B1.shape[1], p.C1.shape[0]
+    m43 = p.D11 + p.D12 @ Dh @ p.D21
+    R = np.block([[-gamma * np.eye(n_w), m43.T], [m43, -gamma * np.eye(n_z)]])
+    Q1 = np.vstack([(p.B1 + p.B2 @ Dh @ p.D21).T, p.C1 @ X + p.D12 @ Ch])
+    Q2 = np.vstack([(Y @ p.B1 + Bh @ p.D21).T, p.C1 + p.D12 @ Dh @ p.C2])
+    return Q2.T @ np.linalg.solve(R, Q1) - (p.A + p.B2 @ Dh @ p.C2).T
 
 
 def _reconstruct(plants, X, Y, Ah, Bh, Ch, Dh) -> tuple[list[StateSpace], dict]:
