@@ -85,13 +85,15 @@ def bench_compute(updates: int) -> None:
     publisher = node.create_publisher(ForceCommand, "/bench/force_command", 100)
     msg = PlantMeasurement()
     command = ForceCommand()
-    for k, (d, r, a) in enumerate(samples):
+    header = command.header
+    strategy = runtime.strategy
+    for k, (d, r, a) in enumerate(samples):  # the message fill as in ControllerNode._update
         t0 = now()
-        command.header.stamp = msg.header.stamp
+        header.stamp = msg.header.stamp
         command.measurement_sequence = k
         command.force_n = runtime.force_n
-        command.rho = runtime.rho
-        command.vertex_weights = runtime.alpha
+        command.rho = strategy.rho
+        command.vertex_weights = strategy.alpha
         command.failsafe = runtime.failsafe
         t1 = now()
         publisher.publish(command)
@@ -101,11 +103,12 @@ def bench_compute(updates: int) -> None:
     for k, (d, r, a) in enumerate(samples):  # the node's update as a whole (as in _update)
         t0 = now()
         force = runtime.step(d, r, a)
-        command.header.stamp = msg.header.stamp
+        strategy = runtime.strategy
+        header.stamp = msg.header.stamp
         command.measurement_sequence = k
         command.force_n = force
-        command.rho = runtime.rho
-        command.vertex_weights = runtime.alpha
+        command.rho = strategy.rho
+        command.vertex_weights = strategy.alpha
         command.failsafe = runtime.failsafe
         publisher.publish(command)
         t_total.append((now() - t0) * 1e-9)

@@ -178,3 +178,24 @@ def test_shipped_lpv_blend_at_a_vertex_equals_that_vertex_controller(vertex: int
     expected = reference_response(vertex_set.vertices[vertex].discrete, inputs)
     np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-9 * np.abs(expected).max())
     assert np.abs(expected).max() > 10.0
+
+
+def test_strategy_update_uses_the_polytope_weights_of_its_rho(vertex_set_factory) -> None:
+    """compute() builds alpha from scalars (fast path): it must equal the design's weights at rho."""
+    vertex_set = vertex_set_factory([20000.0, 5000.0])
+    settings = ScheduleSettings(rho_min=0.1, rho_max=0.9, comfort_fraction=0.3, limit_fraction=0.7)
+    strategy = HinfStrategy(vertex_set, DeflectionScheduler(settings, 1e-3), anti_windup="none",
+                            divergence_force_n=1e9)
+    reference = BlendedController(vertex_set, anti_windup="none")
+    rhos = []
+    for deflection_m in np.concatenate([np.linspace(0.0, -0.08, 60), np.linspace(0.04, 0.0, 40)]):
+        force_n = strategy.compute(float(deflection_m), 0.1, 0.0)
+        np.testing.assert_allclose(strategy.alpha, polytope_weights(np.array([strategy.rho]), vertex_set.bounds),
+                                   atol=1e-15)
+        u = reference.output(polytope_weights(np.array([strategy.rho]), vertex_set.bounds), float(deflection_m))
+        reference.commit(u, u)
+        assert force_n == pytest.approx(u - strategy.c0_n_s_per_m * 0.1, rel=1e-12, abs=1e-9)
+        strategy.commit(force_n)
+        rhos.append(strategy.rho)
+    assert min(rhos) == pytest.approx(0.1) and max(rhos) == pytest.approx(0.9)  # the sweep crossed the range
+

@@ -67,7 +67,9 @@ class ControllerNode(Node):
         self.statistics = WindowStatistics()
         # Compute time of one update, as reported: schedule, blend, state update, message.
         self.compute_statistics = WindowStatistics()
+        # One command message, refilled every update (publish serializes it before returning).
         self._command = ForceCommand()
+        self._command_header = self._command.header
         self._latest: Optional[PlantMeasurement] = None
         self._latest_ns = 0
         self._last_sequence: Optional[int] = None
@@ -134,12 +136,16 @@ class ControllerNode(Node):
         start = time.monotonic_ns()
         runtime = self.runtime
         force = runtime.step(msg.deflection_m, msg.deflection_rate_m_s, msg.sprung_accel_m_s2, stale)
+        # Fewer lookups (each costs with the cold caches of the 1 kHz loop): the reused
+        # command's header, and the strategy's rho and alpha read directly (not through the
+        # runtime's properties); the strategy is read after step(), which may switch it.
+        strategy = runtime.strategy
         command = self._command
-        command.header.stamp = msg.header.stamp
+        self._command_header.stamp = msg.header.stamp
         command.measurement_sequence = msg.sequence
         command.force_n = force
-        command.rho = runtime.rho
-        command.vertex_weights = runtime.alpha
+        command.rho = strategy.rho
+        command.vertex_weights = strategy.alpha
         command.failsafe = runtime.failsafe
         self.compute_statistics.record(math.nan, (time.monotonic_ns() - start) * 1e-9)
         self._command_pub.publish(command)

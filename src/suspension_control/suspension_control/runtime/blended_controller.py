@@ -295,7 +295,7 @@ class BlendedController:
         """
         self._alpha = alpha
         self._next, u, self.state_output = self._blend(self._x, measurement, alpha)
-        return u if math.isfinite(u) else math.nan
+        return u if u - u == 0.0 else math.nan  # u - u is NaN for an infinite or NaN u
 
     def commit(self, applied_output: float, requested_output: float) -> bool:
         """Advance the state to x[k+1], corrected by the output mismatch if enabled.

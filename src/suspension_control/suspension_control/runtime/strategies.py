@@ -183,17 +183,20 @@ class HinfStrategy:
             # update would cost about 12 us, this costs well under 1 us.
             alpha_low = polytope_weights(np.array([low]), bounds)
             alpha_slope = (polytope_weights(np.array([high]), bounds) - alpha_low) / (high - low)
+            if alpha_low.size != 2:
+                raise ValueError(f"one scheduling parameter means 2 vertices, the file has {alpha_low.size}")
             self._alpha_low = [float(v) for v in alpha_low]
             self._alpha_slope = [float(v) for v in alpha_slope]
+            # The same as scalars: the update builds its two weights directly, with no
+            # comprehension (each call costs about 1 us with the cold caches of the 1 kHz loop).
+            (self._low0, self._low1), (self._slope0, self._slope1) = self._alpha_low, self._alpha_slope
             self._rho_low = low
-        self._alpha: list[float] = [1.0] * self.controller.n_vertices
+        #: Vertex weights of the latest update.
+        self.alpha: list[float] = [1.0] * self.controller.n_vertices
+        self._output = self.controller.output  # bound once, not per update
+        self._commit = self.controller.commit
         self._rate = 0.0
         self._requested = 0.0
-
-    @property
-    def alpha(self) -> list[float]:
-        """Vertex weights of the latest update."""
-        return self._alpha
 
     def alpha_of(self, rho: float) -> list[float]:
         """Vertex weights at ``rho`` (the design's polytope formula, see above)."""
@@ -205,8 +208,10 @@ class HinfStrategy:
             rho = self.scheduler.update(deflection_m)
             self.rho = rho
             t = rho - self._rho_low
-            self._alpha = [low + slope * t for low, slope in zip(self._alpha_low, self._alpha_slope)]
-        u_hinf = self.controller.output(self._alpha, deflection_m)
+            self.alpha = alpha = [self._low0 + self._slope0 * t, self._low1 + self._slope1 * t]
+        else:
+            alpha = self.alpha
+        u_hinf = self._output(alpha, deflection_m)
         # The state's part C x, not D y: a stiff controller may legitimately ask for a large
         # D y near an end stop (D ~ 3.6e5 N/m for the road-holding design).
         if not abs(self.controller.state_output) <= self.divergence_force_n or u_hinf != u_hinf:
@@ -216,7 +221,7 @@ class HinfStrategy:
         return u_hinf - self.c0_n_s_per_m * deflection_rate_m_s
 
     def commit(self, applied_force_n: float) -> bool:
-        return self.controller.commit(applied_force_n + self.c0_n_s_per_m * self._rate, self._requested)
+        return self._commit(applied_force_n + self.c0_n_s_per_m * self._rate, self._requested)
 
     def reset(self) -> None:
         self.controller.reset()
