@@ -36,24 +36,24 @@ HASHED_METADATA_KEYS: tuple[str, ...] = ("vehicle", "weights", "scheduling", "sy
 DISCRETE_RTOL = 1e-6
 
 
-class ControllerFileError(ValueError):
+class ControllerFileError(ConfigError):
     """A vertex-controller file or object is invalid. ``str()`` names the file and the field.
+
+    The project's :class:`~quarter_car_sim.vehicle.ConfigError` for controller files.
 
     Attributes
     ----------
     path : str
-        The file (or ``"<object>"`` when saving an invalid object).
+        The file (or ``"<object>"`` when saving an invalid object); also ``source``.
     field : str
         The offending field, e.g. ``vertices[1].discrete.A``.
     problem : str
         What is wrong, in words.
     """
 
-    def __init__(self, path: str | Path, field: str, problem: str) -> None:
-        self.path = str(path)
-        self.field = field
-        self.problem = problem
-        super().__init__(f"{path}: field '{field}': {problem}")
+    @property
+    def path(self) -> str:
+        return self.source
 
 
 @dataclass(frozen=True)
