@@ -20,12 +20,11 @@ from typing import Any, Optional
 import rclpy
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from suspension_msgs.msg import ControllerStatus, ForceCommand, PlantMeasurement
 
-from suspension_control.nodes.executors import make_executor
+from suspension_control.nodes.executors import make_executor, spin_until_shutdown
 from suspension_control.runtime.configuration import (PARAMETERS, SPECS, SetupError, build_controller,
                                                       check_value)
 from suspension_control.runtime.loop import PeriodicLoop, WindowStatistics
@@ -242,11 +241,7 @@ def main(args: Optional[list[str]] = None) -> int:
     executor = make_executor(node.context, os.environ.get("SUSPENSION_EXECUTOR", "events"))
     executor.add_node(node)
     try:
-        # spin_once with a timeout: EventsExecutor.spin() can miss a shutdown (runtime-facts.md).
-        while rclpy.ok(context=node.context):
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        spin_until_shutdown(executor, node.context)
     finally:
         node.stop()
         executor.shutdown()

@@ -7,7 +7,7 @@ driven by ``spin_once(timeout)`` loops: its ``spin()`` can miss a shutdown and h
 from __future__ import annotations
 
 from rclpy.context import Context
-from rclpy.executors import Executor, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 
 EXECUTOR_KINDS = ("events", "single")
 
@@ -21,3 +21,16 @@ def make_executor(context: Context, kind: str = "events") -> Executor:
     if kind == "single":
         return SingleThreadedExecutor(context=context)
     raise ValueError(f"executor kind must be one of {', '.join(EXECUTOR_KINDS)}, got {kind!r}")
+
+
+def spin_until_shutdown(executor: Executor, context: Context, timeout_s: float = 0.1) -> None:
+    """Spin ``executor`` until ``context`` shuts down (Ctrl-C, SIGTERM or a node's request).
+
+    ``spin_once`` with a timeout rather than ``spin()``: the EventsExecutor's ``spin()`` can
+    miss a shutdown and hang (runtime-facts.md).
+    """
+    try:
+        while context.ok():
+            executor.spin_once(timeout_sec=timeout_s)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass

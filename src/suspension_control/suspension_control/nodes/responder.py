@@ -9,13 +9,12 @@ from __future__ import annotations
 
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from suspension_msgs.msg import ForceCommand, PlantMeasurement
 
-from suspension_control.nodes.executors import make_executor
+from suspension_control.nodes.executors import make_executor, spin_until_shutdown
 
 # docs/interfaces.md: measurement and command QoS.
 SAMPLE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=100)
@@ -57,10 +56,7 @@ def main(args: list[str] | None = None) -> None:
     executor = make_executor(node.context)
     executor.add_node(node)
     try:
-        while rclpy.ok(context=node.context):
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        spin_until_shutdown(executor, node.context)
     finally:
         executor.shutdown()
         node.get_logger().info(f"answered {node.answered} measurements")
