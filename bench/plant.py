@@ -39,6 +39,16 @@ DT_NS = 1_000_000
 LATE_TOLERANCE_NS = 500_000  # the plant node's late_tolerance_s default
 
 
+
+def _stop_process(proc: subprocess.Popen) -> None:
+    """Ctrl-C, then kill if it has not exited within 10 s."""
+    proc.send_signal(2)
+    try:
+        proc.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+
 def percentile(values: list[float], q: float) -> float:
     ordered = sorted(values)
     return ordered[min(len(ordered) - 1, int(q / 100.0 * len(ordered)))]
@@ -183,12 +193,7 @@ def run_plant(params: str, overrides: dict[str, str], responder_argv: list[str] 
         out = subprocess.run(argv, env=env, capture_output=True, text=True, timeout=600)
     finally:
         if responder is not None:
-            responder.send_signal(2)
-            try:
-                responder.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                responder.kill()
-                responder.wait()
+            _stop_process(responder)
     line = next((l for l in out.stdout.splitlines() if l.startswith("plant_node: done")), None)
     if out.returncode != 0 or line is None:
         raise RuntimeError(f"plant node failed ({out.returncode}):\n{out.stdout}\n{out.stderr}")
@@ -254,12 +259,7 @@ def ping_ceiling(steps: int, mode: str) -> float:
         return rate
     finally:
         rclpy.shutdown(context=context)
-        responder.send_signal(2)
-        try:
-            responder.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            responder.kill()
-            responder.wait()
+        _stop_process(responder)
 
 
 def bench_lockstep(duration_s: float, backends: list[str]) -> None:
