@@ -20,8 +20,10 @@ A backend class is constructed as ``Backend(vehicle, road, **options)`` with
     :data:`DEFAULT_SAMPLE_TIME_S`) and ``tables`` (``None`` for the linear spring and
     damper, or an object with ``spring_force_n(deflection_m)`` and
     ``damper_force_n(rate_m_s)``, as returned by
-    ``quarter_car_sim.tables.load_suspension_tables``), and rejects unknown options
-    with a :class:`TypeError` or :class:`ValueError`.
+    ``quarter_car_sim.tables.load_suspension_tables``) and ``payload`` (``None``, or a
+    :class:`quarter_car_sim.payload.Payload` whose ``force_n(t, g)`` acts on the chassis:
+    included in ``sprung_accel_m_s2``, heights still from the unloaded equilibrium),
+    and rejects unknown options with a :class:`TypeError` or :class:`ValueError`.
 
 and registered in :data:`BACKEND_CLASSES` as ``"module:Class"`` so that it is imported
 only when asked for (the 2-DOF path never imports mujoco).
@@ -132,7 +134,7 @@ def make_backend(name: str, vehicle: VehicleParameters, road: RoadProfile, **opt
     road : RoadProfile
         The road under the tire.
     **options
-        Backend options (``sample_time_s``, ``tables``, backend-specific ones).
+        Backend options (``sample_time_s``, ``tables``, ``payload``, backend-specific ones).
 
     Returns
     -------

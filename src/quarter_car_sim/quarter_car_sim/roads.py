@@ -5,16 +5,17 @@ Every profile has ``height_m(time_s)`` and ``velocity_m_s(time_s)`` (the
 block of a scenario file by :func:`road_from_mapping` (see :mod:`quarter_car_sim.scenario`
 and ``config/scenarios/``). Heights in metres, positive upward. Plain Python + numpy.
 
-Profiles: ``step``, ``bump`` (smoothed, 1 - cos), ``pothole`` (flat bottom, smoothed
-edges), ``sine``, ``chirp``, ``iso8608`` (random road of class A..H at a speed, seeded)
-and ``csv`` (a measured profile in time or distance).
+Profiles: ``flat``, ``step``, ``bump`` (smoothed, 1 - cos), ``pothole`` (flat bottom,
+smoothed edges), ``sine``, ``chirp``, ``iso8608`` (random road of class A..H at a speed,
+seeded), ``csv`` (a measured profile in time or distance) and ``sum`` (the superposition
+of several of these, e.g. a random road with a step on it).
 """
 from __future__ import annotations
 
 import csv
 import math
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -50,6 +51,21 @@ class Road:
     def heights_m(self, times_s: np.ndarray) -> np.ndarray:
         """Heights at an array of times (for analysis and plots)."""
         return np.array([self.height_m(float(t)) for t in np.asarray(times_s, dtype=float)])
+
+
+class FlatRoad(Road):
+    """A level road at ``height_m`` (0 by default: the static equilibrium's road)."""
+
+    kind = "flat"
+
+    def __init__(self, height_m: float = 0.0) -> None:
+        self.level_m = float(height_m)
+
+    def height_m(self, time_s: float) -> float:
+        return self.level_m
+
+    def velocity_m_s(self, time_s: float) -> float:
+        return 0.0
 
 
 class StepRoad(Road):
@@ -145,14 +161,19 @@ class PotholeRoad(Road):
         return -self.depth_m * frac
 
 
-def _fade(time_s: float, start_time_s: float, fade_in_s: float) -> float:
-    """Smooth 0 -> 1 window from ``start_time_s`` over ``fade_in_s`` (so a run starts at rest)."""
+def half_cosine_ramp(time_s: float, start_time_s: float, ramp_time_s: float) -> float:
+    """Smooth 0 -> 1 window ``(1 - cos(pi tau / ramp_time_s)) / 2`` from ``start_time_s`` over ``ramp_time_s``.
+
+    0 up to and at ``start_time_s``, 1 from ``start_time_s + ramp_time_s`` on (at once
+    after ``start_time_s`` when ``ramp_time_s`` <= 0). It fades roads in (so a run
+    starts at rest) and ramps a payload in (:mod:`quarter_car_sim.payload`).
+    """
     tau = time_s - start_time_s
     if tau <= 0.0:
         return 0.0
-    if fade_in_s <= 0.0 or tau >= fade_in_s:
+    if ramp_time_s <= 0.0 or tau >= ramp_time_s:
         return 1.0
-    return 0.5 * (1.0 - math.cos(math.pi * tau / fade_in_s))
+    return 0.5 * (1.0 - math.cos(math.pi * tau / ramp_time_s))
 
 
 class SineRoad(Road):
@@ -168,7 +189,7 @@ class SineRoad(Road):
         self.fade_in_s = float(fade_in_s)
 
     def height_m(self, time_s: float) -> float:
-        window = _fade(time_s, self.start_time_s, self.fade_in_s)
+        window = half_cosine_ramp(time_s, self.start_time_s, self.fade_in_s)
         if window == 0.0:
             return 0.0
         tau = time_s - self.start_time_s
@@ -219,7 +240,8 @@ class ChirpRoad(Road):
         tau = time_s - self.start_time_s
         if not 0.0 < tau < self.sweep_duration_s:
             return 0.0
-        return _fade(time_s, self.start_time_s, self.fade_in_s) * self.amplitude_m * math.sin(self.phase_rad(tau))
+        window = half_cosine_ramp(time_s, self.start_time_s, self.fade_in_s)
+        return window * self.amplitude_m * math.sin(self.phase_rad(tau))
 
 
 class SampledRoad(Road):
@@ -337,7 +359,7 @@ class Iso8608Road(SampledRoad):
         return SampledRoad.height_m(self, tau)
 
     def height_m(self, time_s: float) -> float:
-        window = _fade(time_s, self.start_time_s, self.fade_in_s)
+        window = half_cosine_ramp(time_s, self.start_time_s, self.fade_in_s)
         if window == 0.0:
             return 0.0
         return window * self._raw_height(time_s)
@@ -379,6 +401,28 @@ class CsvRoad(Road):
         if i < 0 or i >= len(self._t) - 1:
             return 0.0
         return (self._z[i + 1] - self._z[i]) / (self._t[i + 1] - self._t[i])
+
+
+class SumRoad(Road):
+    """The superposition of several roads: heights and vertical velocities add up.
+
+    For example an ISO 8608 random road with a step on it (``config/scenarios/cruise_pothole.yaml``).
+    """
+
+    kind = "sum"
+
+    def __init__(self, roads: Sequence[Road]) -> None:
+        if not roads:
+            raise ValueError("a sum road needs at least one road")
+        self.roads = tuple(roads)
+        self._heights = tuple(road.height_m for road in self.roads)
+        self._velocities = tuple(road.velocity_m_s for road in self.roads)
+
+    def height_m(self, time_s: float) -> float:
+        return sum(height(time_s) for height in self._heights)
+
+    def velocity_m_s(self, time_s: float) -> float:
+        return sum(velocity(time_s) for velocity in self._velocities)
 
 
 def _read_profile_csv(path: Path) -> tuple[np.ndarray, np.ndarray, str]:
@@ -467,11 +511,21 @@ class MappingFields:
             raise ConfigError(self.source, f"{self.prefix}.{name}", f"expected a non-empty string, got {value!r}")
         return value
 
+    def nonempty_list(self, name: str, default: Any = _REQUIRED) -> list[Any]:
+        value = self._get(name, default)
+        if not isinstance(value, list) or not value:
+            raise ConfigError(self.source, f"{self.prefix}.{name}", f"expected a non-empty list, got {value!r}")
+        return value
+
     def finish(self) -> None:
         unknown = sorted(set(self.data) - self.used)
         if unknown:
             raise ConfigError(self.source, f"{self.prefix}.{unknown[0]}",
                               f"unknown field (known: {', '.join(sorted(self.used))})")
+
+
+def _flat(f: MappingFields, base_dirs: list[Path]) -> Road:
+    return FlatRoad(height_m=f.number("height_m", 0.0))
 
 
 def _step(f: MappingFields, base_dirs: list[Path]) -> Road:
@@ -536,9 +590,15 @@ def _csv(f: MappingFields, base_dirs: list[Path]) -> Road:
                    height_offset_m=f.number("height_offset_m", 0.0))
 
 
+def _sum(f: MappingFields, base_dirs: list[Path]) -> Road:
+    roads = f.nonempty_list("roads")
+    return SumRoad([road_from_mapping(road, f.source, base_dirs, prefix=f"{f.prefix}.roads[{i}]")
+                    for i, road in enumerate(roads)])
+
+
 ROAD_BUILDERS: dict[str, Callable[[MappingFields, list[Path]], Road]] = {
-    "step": _step, "bump": _bump, "pothole": _pothole, "sine": _sine, "chirp": _chirp,
-    "iso8608": _iso8608, "csv": _csv,
+    "flat": _flat, "step": _step, "bump": _bump, "pothole": _pothole, "sine": _sine, "chirp": _chirp,
+    "iso8608": _iso8608, "csv": _csv, "sum": _sum,
 }
 
 
@@ -549,7 +609,9 @@ def road_from_mapping(data: Any, source: str | Path = "<mapping>", base_dirs: li
     Parameters
     ----------
     data : Mapping
-        ``{"type": "step" | "bump" | "pothole" | "sine" | "chirp" | "iso8608" | "csv", ...}``.
+        ``{"type": "flat" | "step" | "bump" | "pothole" | "sine" | "chirp" | "iso8608" | "csv", ...}``,
+        or ``{"type": "sum", "roads": [<road mapping>, ...]}`` (each road validated as a
+        standalone one, its fields named ``<prefix>.roads[i].<field>``).
     source : str or Path
         The file the mapping came from (named in errors).
     base_dirs : list of Path, optional

@@ -1,4 +1,4 @@
-"""Scenario files (``config/scenarios/*.yaml``): a road and a duration.
+"""Scenario files (``config/scenarios/*.yaml``): a road, a duration and optionally a payload.
 
 Format::
 
@@ -7,9 +7,13 @@ Format::
       description: "..."            # optional
       duration_s: 10.0              # simulated time; the plant stops there
       road:
-        type: step                  # step | bump | pothole | sine | chirp | iso8608 | csv
+        type: step                  # flat | step | bump | pothole | sine | chirp | iso8608 | csv | sum
         time_s: 5.0                 # fields of the road type (quarter_car_sim.roads)
         height_m: -0.04
+      payload:                      # optional: weight put on the chassis (quarter_car_sim.payload)
+        mass_kg: 100.0
+        start_time_s: 1.0
+        ramp_time_s: 2.0            # half-cosine ramp; 0: ideal step
 
 A relative ``road.file`` (CSV) is resolved against the scenario file's folder, then the
 current directory, then ``$SUSPENSION_ROOT``. Errors name the file and the field.
@@ -20,6 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
 
+from quarter_car_sim.payload import Payload, payload_from_mapping
 from quarter_car_sim.roads import Road, MappingFields, road_from_mapping
 from quarter_car_sim.vehicle import ConfigError, load_yaml_file
 
@@ -38,6 +43,9 @@ class Scenario:
         Road profile in time.
     source : str
         File it was loaded from.
+    payload : Payload or None
+        Weight put on the chassis during the run (None: none); pass it to the backend as
+        ``make_backend(..., payload=scenario.payload)``.
     """
 
     name: str
@@ -45,6 +53,7 @@ class Scenario:
     duration_s: float
     road: Road
     source: str
+    payload: Payload | None = None
 
 
 def scenario_from_mapping(data: Any, source: str | Path = "<mapping>", base_dirs: list[Path] | None = None,
@@ -60,8 +69,11 @@ def scenario_from_mapping(data: Any, source: str | Path = "<mapping>", base_dirs
     if "road" not in data:
         raise ConfigError(source, "scenario.road", "required field is missing")
     road = road_from_mapping(data["road"], source, base_dirs, prefix="scenario.road")
+    fields.used.add("payload")
+    payload = payload_from_mapping(data["payload"], source) if data.get("payload") is not None else None
     fields.finish()
-    return Scenario(name=name, description=description, duration_s=duration, road=road, source=str(source))
+    return Scenario(name=name, description=description, duration_s=duration, road=road, source=str(source),
+                    payload=payload)
 
 
 def load_scenario(path: str | Path) -> Scenario:

@@ -8,7 +8,8 @@ of the passive car it does, for about 27 ms; ``tire_lift_off=False`` gives the l
 tire instead). Hard end stops (a stiff, damped, one-sided spring) act beyond the travel
 bounds. By default the plant is the
 *active* car (the actuator replaces the damper: the controller's force includes any
-damping); ``passive_damper=True`` adds the damper ``F_c`` in parallel.
+damping); ``passive_damper=True`` adds the damper ``F_c`` in parallel. A ``payload``
+(:class:`quarter_car_sim.payload.Payload`) adds its weight as a force on the sprung mass.
 
 ``F_k`` and ``F_c`` are linear (``k``, ``c`` of the vehicle) or nonlinear tables
 (``tables`` with ``spring_force_n(deflection_m)`` and ``damper_force_n(rate_m_s)``,
@@ -16,9 +17,9 @@ see ``quarter_car_sim.tables``), taken relative to the static position (the stat
 preload carries the sprung weight).
 
 Integration: classical RK4 with ``substeps`` per 1 ms sample (default 4, 0.25 ms),
-on plain floats (the cost is per step, not per vector). The road is evaluated at the
-RK4 stage times, with the last stage just before the sample's end, so that an ideal
-road step at a sample boundary acts from exactly that sample on.
+on plain floats (the cost is per step, not per vector). The road (and the payload
+force) is evaluated at the RK4 stage times, with the last stage just before the sample's
+end, so that an ideal road step at a sample boundary acts from exactly that sample on.
 """
 from __future__ import annotations
 
@@ -27,6 +28,7 @@ import math
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
+from quarter_car_sim.payload import Payload
 from quarter_car_sim.plant import DEFAULT_SAMPLE_TIME_S, PlantState, RoadProfile
 from quarter_car_sim.vehicle import VehicleParameters
 
@@ -82,6 +84,8 @@ class TwoDofBackend:
         synthesis model, which also pulls (for comparisons with linear theory).
     end_stop_stiffness_n_m, end_stop_damping_n_s_m : float
         The one-sided end-stop spring and damper beyond the travel bounds.
+    payload : Payload or None
+        Weight put on the sprung mass during the run (None: none).
     """
 
     name = "two_dof"
@@ -89,7 +93,7 @@ class TwoDofBackend:
     def __init__(self, vehicle: VehicleParameters, road: RoadProfile, *, sample_time_s: float = DEFAULT_SAMPLE_TIME_S,
                  tables: Any = None, substeps: int = 4, passive_damper: bool = False,
                  end_stop_stiffness_n_m: float = 1.0e7, end_stop_damping_n_s_m: float = 1.0e4,
-                 tire_lift_off: bool = True) -> None:
+                 tire_lift_off: bool = True, payload: Payload | None = None) -> None:
         if not (math.isfinite(sample_time_s) and sample_time_s > 0.0):
             raise ValueError(f"sample_time_s must be > 0, got {sample_time_s}")
         if int(substeps) != substeps or substeps < 1:
@@ -122,6 +126,8 @@ class TwoDofBackend:
             self._spring_offset_n = self._spring(0.0)
             self._damper_offset_n = self._damper(0.0)
         self.tire_lift_off = bool(tire_lift_off)
+        self.payload = payload
+        self._gravity = vehicle.gravity_m_s2
         self._k_index = 0
         self._x = (0.0, 0.0, 0.0, 0.0)
 
@@ -145,9 +151,14 @@ class TwoDofBackend:
         tire = self._static_tire_n - self._kt * (z_us - z_r)
         return tire if tire > 0.0 or not self.tire_lift_off else 0.0
 
-    def _accelerations(self, zs: float, vs: float, zu: float, vu: float, zr: float, u: float) -> tuple[float, float]:
+    def _payload_force_n(self, time_s: float) -> float:
+        return 0.0 if self.payload is None else self.payload.force_n(time_s, self._gravity)
+
+    def _accelerations(self, zs: float, vs: float, zu: float, vu: float, zr: float, u: float,
+                       load: float) -> tuple[float, float]:
+        """Accelerations of z_s and z_us; ``load`` is the payload force on the chassis (upward)."""
         f = self._suspension_force_n(zs - zu, vs - vu) + u
-        return f / self._ms, (-f + self._tire_force_n(zu, zr) - self._static_tire_n) / self._mus
+        return (f + load) / self._ms, (-f + self._tire_force_n(zu, zr) - self._static_tire_n) / self._mus
 
     # -- backend interface --------------------------------------------------------------
 
@@ -155,7 +166,7 @@ class TwoDofBackend:
         zs, vs, zu, vu = self._x
         t = self._k_index * self.sample_time_s
         zr = self.road.height_m(t)
-        a_s, _ = self._accelerations(zs, vs, zu, vu, zr, force_n)
+        a_s, _ = self._accelerations(zs, vs, zu, vu, zr, force_n, self._payload_force_n(t))
         z_def = zs - zu
         tire = self._tire_force_n(zu, zr)
         return PlantState(time_s=t, deflection_m=z_def, deflection_rate_m_s=vs - vu, sprung_accel_m_s2=a_s,
@@ -178,19 +189,23 @@ class TwoDofBackend:
         # The last RK4 stage looks at the road just before the stage time (see module doc).
         end_offset = h * (1.0 - 1e-6)
         height = self.road.height_m
+        load = self._payload_force_n
         acc = self._accelerations
         zs, vs, zu, vu = self._x
+        p0 = p_mid = p1 = 0.0
         for j in range(self.substeps):
             t0 = t_start + j * h
             zr0, zr_mid, zr1 = height(t0), height(t0 + 0.5 * h), height(t0 + end_offset)
-            a1s, a1u = acc(zs, vs, zu, vu, zr0, u)
+            if self.payload is not None:
+                p0, p_mid, p1 = load(t0), load(t0 + 0.5 * h), load(t0 + end_offset)
+            a1s, a1u = acc(zs, vs, zu, vu, zr0, u, p0)
             hh = 0.5 * h
             zs2, vs2, zu2, vu2 = zs + hh * vs, vs + hh * a1s, zu + hh * vu, vu + hh * a1u
-            a2s, a2u = acc(zs2, vs2, zu2, vu2, zr_mid, u)
+            a2s, a2u = acc(zs2, vs2, zu2, vu2, zr_mid, u, p_mid)
             zs3, vs3, zu3, vu3 = zs + hh * vs2, vs + hh * a2s, zu + hh * vu2, vu + hh * a2u
-            a3s, a3u = acc(zs3, vs3, zu3, vu3, zr_mid, u)
+            a3s, a3u = acc(zs3, vs3, zu3, vu3, zr_mid, u, p_mid)
             zs4, vs4, zu4, vu4 = zs + h * vs3, vs + h * a3s, zu + h * vu3, vu + h * a3u
-            a4s, a4u = acc(zs4, vs4, zu4, vu4, zr1, u)
+            a4s, a4u = acc(zs4, vs4, zu4, vu4, zr1, u, p1)
             w = h / 6.0
             zs, vs, zu, vu = (zs + w * (vs + 2.0 * vs2 + 2.0 * vs3 + vs4),
                               vs + w * (a1s + 2.0 * a2s + 2.0 * a3s + a4s),

@@ -7,8 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from suspension_control.analysis import compute_kpis, detect_step_time, rms, settling_time
-from suspension_control.analysis.kpis import FLAG_END_STOP
+from suspension_control.analysis import (compute_kpis, detect_step_time, rms, settling_time, wk_frequency_response,
+                                         wk_weighted, wk_weighted_rms)
+from suspension_control.analysis.kpis import FLAG_END_STOP, check_window
 from suspension_control.analysis.run_data import RunData
 
 
@@ -107,3 +108,64 @@ def test_step_response_kpis() -> None:
     assert kpis.settling_time_s == pytest.approx(last_out + 1e-3 - t0, abs=1e-9)
     assert 0 < kpis.settling_time_s < 4 / (zeta * wn)
     assert tau  # (kept: documents the time constant of the exponential test above)
+
+
+def test_final_deflection_is_the_mean_over_the_last_second() -> None:
+    run = _run(n=4000)                                   # t = 0 .. 3.999 s
+    t = run.time_s
+    run.signals["deflection_m"] = -0.01 * t
+    kpis = compute_kpis(run)
+    last = t >= t[-1] - 1.0                              # 2.999 .. 3.999 s
+    assert kpis.final_deflection_m == pytest.approx(-0.01 * np.mean(t[last]), rel=1e-12)
+    assert kpis.final_deflection_m == pytest.approx(-0.01 * 3.499, rel=1e-9)
+    # over a window: the last second of the window
+    assert compute_kpis(run, window_s=(None, 2.0)).final_deflection_m == pytest.approx(-0.01 * 1.5, rel=1e-9)
+
+
+def test_kpis_over_a_time_window() -> None:
+    run = _run(n=10001)                                  # t = 0 .. 10 s
+    t = run.time_s
+    run.signals["sprung_accel_m_s2"] = np.where(t < 5.0, 2.0, 0.5) * np.sin(2 * np.pi * 4.0 * t)
+    z_def = np.zeros_like(t)
+    z_def[(t >= 1.0) & (t < 1.01)] = -0.05               # an early peak ...
+    z_def[(t >= 7.0) & (t < 7.01)] = 0.02                # ... and a later, smaller one
+    run.signals["deflection_m"] = z_def
+    run.signals["tire_force_n"] = np.full_like(t, 3458.0)
+    whole = compute_kpis(run, step_time_s=0.5)
+    assert whole.peak_abs_deflection_m == pytest.approx(0.05)
+    late = compute_kpis(run, step_time_s=0.5, window_s=(5.0, None))
+    assert late.peak_abs_deflection_m == pytest.approx(0.02)
+    assert late.samples == 5001 and late.duration_s == pytest.approx(5.0) and late.step_time_s == 0.5
+    assert late.rms_accel_m_s2 == pytest.approx(0.5 / math.sqrt(2), rel=1e-3)
+    early = compute_kpis(run, step_time_s=0.5, window_s=(0.0, 4.5))
+    assert early.samples == 4501 and early.rms_accel_m_s2 == pytest.approx(2.0 / math.sqrt(2), rel=1e-3)
+    # (None, None) and no window are the same
+    assert compute_kpis(run, step_time_s=0.5, window_s=(None, None)) == whole
+
+
+def test_windowed_a_w_is_weighted_over_the_whole_run() -> None:
+    """A steady 4 Hz sine: a_w over [5, 8] s is |Wk(4 Hz)| A / sqrt 2 (the filter is in steady
+    state there); weighting only the window's samples would count the filter's start-up."""
+    run = _run(n=10001)
+    t = run.time_s
+    amplitude = 2.0
+    run.signals["sprung_accel_m_s2"] = amplitude * np.sin(2 * np.pi * 4.0 * t)
+    kpis = compute_kpis(run, window_s=(5.0, 8.0))
+    expected = abs(wk_frequency_response(4.0)) * amplitude / math.sqrt(2)
+    assert kpis.wk_rms_accel_m_s2 == pytest.approx(expected, rel=2e-3)
+    window = (t >= 5.0) & (t <= 8.0)
+    weighted = wk_weighted(run.sprung_accel_m_s2, 1000.0)
+    assert kpis.wk_rms_accel_m_s2 == pytest.approx(rms(weighted[window]), rel=1e-12)
+    window_only = wk_weighted_rms(run.sprung_accel_m_s2[window], 1000.0)
+    assert abs(window_only - expected) > 5 * abs(kpis.wk_rms_accel_m_s2 - expected)
+
+
+def test_window_errors() -> None:
+    run = _run(n=2000)
+    with pytest.raises(ValueError, match="holds 0 samples"):
+        compute_kpis(run, window_s=(5.0, None))
+    with pytest.raises(ValueError, match="after its end"):
+        compute_kpis(run, window_s=(1.5, 1.0))
+    with pytest.raises(ValueError, match="finite"):
+        compute_kpis(run, window_s=(float("nan"), 1.0))
+    assert check_window(None) == (None, None) and check_window((1.0, None)) == (1.0, None)

@@ -1,6 +1,7 @@
 """analyze on synthetic bags written with the library: runs, tables, figures, problems."""
 from __future__ import annotations
 
+import argparse
 import csv
 import math
 import warnings
@@ -11,7 +12,7 @@ import pytest
 
 from suspension_control.analysis import analyze_bags, compute_kpis, load_run
 from suspension_control.analysis.synthetic import simulate_step, write_synthetic_bag
-from suspension_control.cli.analyze import main as analyze_main
+from suspension_control.cli.analyze import main as analyze_main, parse_window
 from suspension_control.recording import BagDamagedWarning, BagWriter, read_bag
 from suspension_control.recording.cdr import MessageEncoder
 
@@ -120,3 +121,49 @@ def test_bag_with_other_topic_names_and_unknown_topics(tmp_path: Path) -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert read_bag(empty).complete
+
+
+def test_kpis_csv_appends_final_deflection_and_keeps_the_other_columns(bags, tmp_path: Path) -> None:
+    result = analyze_bags([bags["passive"]], tmp_path / "o", figures=False)
+    header = (tmp_path / "o" / "kpis.csv").read_text().splitlines()[0].split(",")
+    assert header == [
+        "label", "duration_s", "samples", "step_time_s", "rms_accel_m_s2", "peak_accel_m_s2", "wk_rms_accel_m_s2",
+        "peak_sprung_displacement_m", "sprung_overshoot_m", "settling_time_s", "peak_abs_deflection_m",
+        "end_stop_time_s", "tire_force_std_ratio", "tire_force_peak_ratio", "contact_loss_time_s",
+        "rms_actuator_force_n", "mean_abs_actuator_power_w", "mean_actuator_power_w", "final_deflection_m"]
+    table = (tmp_path / "o" / "kpis.md").read_text().splitlines()[0]
+    assert table.endswith("| mean \\|P\\| [W] | final z_def [mm] |")
+    assert result.kpis[0].final_deflection_m == pytest.approx(0.0, abs=1e-4)   # back to static after the step
+
+
+def test_analyze_window_option(bags, tmp_path: Path, capsys) -> None:
+    out = tmp_path / "late"
+    assert analyze_main([str(bags["passive"]), "--output", str(out), "--window", "2:", "--no-figures"]) == 0
+    rows = list(csv.DictReader((out / "kpis.csv").open()))
+    direct = compute_kpis(load_run(bags["passive"]), window_s=(2.0, None))
+    assert float(rows[0]["peak_abs_deflection_m"]) == direct.peak_abs_deflection_m
+    assert float(rows[0]["wk_rms_accel_m_s2"]) == direct.wk_rms_accel_m_s2
+    assert int(rows[0]["samples"]) == 4001 and float(rows[0]["step_time_s"]) == pytest.approx(1.0)
+    whole = compute_kpis(load_run(bags["passive"]))
+    assert direct.peak_abs_deflection_m < whole.peak_abs_deflection_m           # the step is before t = 2 s
+    assert "Over the window t >= 2 s" in (out / "report.md").read_text()
+    assert analyze_main([str(bags["passive"]), "-o", str(tmp_path / "early"), "--window", "0:0.9",
+                         "--no-figures"]) == 0
+    rows = list(csv.DictReader((tmp_path / "early" / "kpis.csv").open()))
+    assert int(rows[0]["samples"]) == 901 and float(rows[0]["peak_abs_deflection_m"]) == 0.0   # before the step
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as info:
+        analyze_main([str(bags["passive"]), "--window", "5:1"])
+    assert info.value.code == 2 and "after its end" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("text, window", [("0:9", (0.0, 9.0)), ("10:", (10.0, None)), (":5.5", (None, 5.5)),
+                                          (":", (None, None))])
+def test_parse_window(text: str, window) -> None:
+    assert parse_window(text) == window
+
+
+@pytest.mark.parametrize("text", ["5", "1:2:3", "a:3", "nan:1", "1:inf", "9:1"])
+def test_parse_window_errors(text: str) -> None:
+    with pytest.raises(argparse.ArgumentTypeError):
+        parse_window(text)

@@ -9,8 +9,9 @@ import pytest
 from scipy import signal
 
 from quarter_car_sim.plant import RoadProfile
-from quarter_car_sim.roads import (ISO8608_GD_N0_M3, BumpRoad, ChirpRoad, CsvRoad, Iso8608Road, PotholeRoad, SineRoad,
-                                   StepRoad, iso8608_gd_n0_m3, iso8608_profile_m, road_from_mapping)
+from quarter_car_sim.roads import (ISO8608_GD_N0_M3, BumpRoad, ChirpRoad, CsvRoad, FlatRoad, Iso8608Road, PotholeRoad,
+                                   SineRoad, StepRoad, SumRoad, half_cosine_ramp, iso8608_gd_n0_m3, iso8608_profile_m,
+                                   road_from_mapping)
 from quarter_car_sim.scenario import load_scenario
 from quarter_car_sim.vehicle import ConfigError
 
@@ -26,6 +27,42 @@ def test_step_is_ideal_at_its_time_and_optionally_smoothed():
     assert smooth.height_m(1.05) == pytest.approx(0.01)
     assert smooth.velocity_m_s(1.05) == pytest.approx(0.02 * 0.5 * math.pi / 0.1)
     assert smooth.height_m(1.2) == 0.02
+
+
+def test_half_cosine_ramp_is_smooth_from_0_to_1():
+    assert half_cosine_ramp(0.99, 1.0, 2.0) == 0.0 and half_cosine_ramp(1.0, 1.0, 2.0) == 0.0
+    assert half_cosine_ramp(2.0, 1.0, 2.0) == pytest.approx(0.5) and half_cosine_ramp(3.0, 1.0, 2.0) == 1.0
+    assert half_cosine_ramp(1.5, 1.0, 2.0) == pytest.approx(0.5 * (1.0 - math.cos(math.pi / 4)))
+    assert half_cosine_ramp(1.0, 1.0, 0.0) == 0.0 and half_cosine_ramp(1.0 + 1e-9, 1.0, 0.0) == 1.0
+
+
+def test_flat_road_and_sum_of_roads():
+    flat = FlatRoad(0.02)
+    assert isinstance(flat, RoadProfile) and flat.height_m(3.0) == 0.02 and flat.velocity_m_s(3.0) == 0.0
+    sine = SineRoad(amplitude_m=0.01, frequency_hz=2.0, start_time_s=0.0)
+    step = StepRoad(time_s=1.0, height_m=-0.04, rise_time_s=0.1)
+    total = SumRoad([sine, step, flat])
+    assert isinstance(total, RoadProfile) and total.kind == "sum"
+    for t in (0.3, 1.05, 2.2):
+        assert total.height_m(t) == pytest.approx(sine.height_m(t) + step.height_m(t) + 0.02, abs=1e-15)
+        assert total.velocity_m_s(t) == pytest.approx(sine.velocity_m_s(t) + step.velocity_m_s(t), rel=1e-9)
+    with pytest.raises(ValueError, match="at least one road"):
+        SumRoad([])
+
+
+def test_cruise_pothole_is_an_iso8608_class_b_road_with_a_step_at_10_s():
+    scenario = load_scenario(REPO / "config" / "scenarios" / "cruise_pothole.yaml")
+    assert scenario.duration_s == 20.0 and scenario.road.kind == "sum" and scenario.payload is None
+    iso, step = scenario.road.roads
+    assert isinstance(iso, Iso8608Road) and iso.road_class == "B" and iso.speed_m_s == 20.0
+    assert isinstance(step, StepRoad) and step.time_s == 10.0 and step.step_height_m == -0.04
+    t = np.arange(0.0, 20.0 + 5e-4, 1e-3)
+    z = scenario.road.heights_m(t)
+    np.testing.assert_array_equal(z, iso.heights_m(t) + step.heights_m(t))
+    assert z[0] == 0.0 and 0.002 < np.std(z[t < 10.0]) < 0.02   # a class B road: millimetres
+    jump = z[10000] - z[9999]                                  # the sample at t = 10 s sees the step
+    assert jump == pytest.approx(-0.04 + iso.height_m(10.0) - iso.height_m(9.999), abs=1e-12)
+    assert jump < -0.035
 
 
 def test_bump_and_pothole_shapes():
@@ -137,7 +174,7 @@ def test_every_shipped_scenario_loads():
         scenario = load_scenario(path)
         assert scenario.duration_s > 0 and scenario.road.height_m(0.0) == 0.0
         kinds.add(scenario.road.kind)
-    assert kinds == {"step", "bump", "pothole", "sine", "chirp", "iso8608", "csv"}
+    assert kinds == {"flat", "step", "bump", "pothole", "sine", "chirp", "iso8608", "csv", "sum"}
     ref = load_scenario(REPO / "config" / "scenarios" / "step_reference.yaml")
     assert ref.duration_s == 10.0 and ref.road.height_m(5.0) == -0.04 and ref.road.height_m(4.999) == 0.0
 
@@ -153,6 +190,16 @@ def test_every_shipped_scenario_loads():
     ({"type": "iso8608", "road_class": "C", "spacing_m": 0.5}, "scenario.road.spacing_m", "too coarse"),
     ({"type": "chirp", "sweep": "cubic"}, "scenario.road.sweep", "expected one of"),
     ({"type": "csv", "file": "missing.csv"}, "scenario.road.file", "file not found"),
+    ({"type": "flat", "height_m": None, "slope": 0.1}, "scenario.road.slope", "unknown field"),
+    ({"type": "sum"}, "scenario.road.roads", "required"),
+    ({"type": "sum", "roads": []}, "scenario.road.roads", "non-empty list"),
+    ({"type": "sum", "roads": {"type": "step"}}, "scenario.road.roads", "non-empty list"),
+    ({"type": "sum", "roads": [{"type": "flat"}, {"type": "step", "height_m": "deep"}]},
+     "scenario.road.roads[1].height_m", "finite number"),
+    ({"type": "sum", "roads": [{"type": "step"}, {"height_m": 0.1}]}, "scenario.road.roads[1].type", "required"),
+    ({"type": "sum", "roads": [{"type": "step"}, 3]}, "scenario.road.roads[1]", "expected a mapping"),
+    ({"type": "sum", "roads": [{"type": "sum", "roads": [{"type": "bump", "speed_m_s": 0}]}]},
+     "scenario.road.roads[0].roads[0].speed_m_s", "> 0"),
 ])
 def test_scenario_errors_name_file_and_field(tmp_path, road, field, problem):
     import yaml

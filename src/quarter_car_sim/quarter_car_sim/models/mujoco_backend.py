@@ -15,7 +15,9 @@ Closer to a real car than the 2-DOF model (docs/plant-model.md):
   ``k_t`` that can leave the road, with lateral friction (the rolling tire's
   ``F_y = -(C_alpha / V) v_slip`` as MuJoCo's viscous friction, saturated at ``mu F_z``);
 - the road as a mocap body that follows ``z_r(t)``; end stops at the travel bounds
-  (joint limits on the lower arm, after the tables' bump stops).
+  (joint limits on the lower arm, after the tables' bump stops);
+- an optional payload (:class:`quarter_car_sim.payload.Payload`): its weight as a vertical
+  force on the chassis body (``xfrc_applied``), set with the road before every MuJoCo step.
 
 Referring the strut to the wheel
 --------------------------------
@@ -49,6 +51,7 @@ from typing import Any, Mapping
 import mujoco
 import numpy as np
 
+from quarter_car_sim.payload import Payload
 from quarter_car_sim.plant import DEFAULT_SAMPLE_TIME_S, PlantState, RoadProfile
 from quarter_car_sim.tables import SuspensionTables, load_suspension_tables, scalar_curve
 from quarter_car_sim.vehicle import ConfigError, VehicleParameters, load_yaml_file
@@ -475,6 +478,8 @@ class MujocoBackend:
         Geometry YAML (default ``config/plant/mujoco_geometry.yaml``).
     timestep_s : float or None
         Overrides the geometry's MuJoCo step (accuracy studies).
+    payload : Payload or None
+        Weight put on the chassis during the run (None: none).
 
     Attributes
     ----------
@@ -490,13 +495,14 @@ class MujocoBackend:
 
     def __init__(self, vehicle: VehicleParameters, road: RoadProfile, *, sample_time_s: float = DEFAULT_SAMPLE_TIME_S,
                  tables: Any = None, passive_damper: bool = False, geometry_file: str | Path | None = None,
-                 timestep_s: float | None = None) -> None:
+                 timestep_s: float | None = None, payload: Payload | None = None) -> None:
         if not (math.isfinite(sample_time_s) and sample_time_s > 0.0):
             raise ValueError(f"sample_time_s must be > 0, got {sample_time_s}")
         if isinstance(tables, (str, Path)):
             tables = load_suspension_tables(tables)
         self.vehicle = vehicle
         self.road = road
+        self.payload = payload
         self.tables = tables
         self.passive_damper = bool(passive_damper)
         self.geometry = load_mujoco_geometry(geometry_file)
@@ -523,6 +529,7 @@ class MujocoBackend:
         self._arm = m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "lower_arm_pivot")]
         self._arm_dof = m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "lower_arm_pivot")]
         self._wheel_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "wheel")
+        self._chassis_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "chassis")
         self._road_mocap = m.body_mocapid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "road")]
         self._calibrate_tire()
         self._bind_views()
@@ -601,6 +608,7 @@ class MujocoBackend:
         self._ctrl = d.ctrl  # (efc arrays change size with the active constraints: not cached)
         self._wheel_xpos = d.xpos[self._wheel_body]
         self._road_pos = d.mocap_pos[self._road_mocap]
+        self._chassis_xfrc = d.xfrc_applied[self._chassis_body]  # (force, torque) at the body's centre of mass
         self._lookup = self.linkage.lookup
 
     def _strut_force_n(self, force_n: float) -> float:
@@ -619,14 +627,22 @@ class MujocoBackend:
             spring += damper - self._tendon_damping * rate / (inv_mr * inv_mr)
         return (self.static_wheel_preload_n - spring + force_n) * inv_mr
 
-    def _set_road(self, time_s: float) -> None:
+    def _set_inputs(self, time_s: float) -> None:
+        """Road height and payload force at ``time_s`` (held over the next MuJoCo step)."""
         self._road_pos[2] = self._road_z0 + self.road.height_m(time_s)
+        if self.payload is not None:
+            self._chassis_xfrc[2] = self.payload.force_n(time_s, self.vehicle.gravity_m_s2)
 
     def reset(self) -> PlantState:
-        """Static equilibrium at t = 0 on the road's initial height (zero actuator force)."""
+        """Static equilibrium at t = 0 on the road's initial height (zero actuator force).
+
+        The equilibrium is the unloaded one: a payload already on at t = 0 starts to
+        compress the suspension from there.
+        """
         self._k_index = 0
         self._force_n = 0.0
         self._place_at_design(float(self.road.height_m(0.0)))
+        self._set_inputs(0.0)
         self._ctrl_end_n = self.data.ctrl[0] = self._strut_force_n(0.0)
         mujoco.mj_forward(self.model, self.data)
         return self._state()
@@ -635,8 +651,8 @@ class MujocoBackend:
         """Advance one sample under the actuator force ``force_n`` (referred to the wheel).
 
         The force is held over the sample; the spring and damper are re-evaluated before
-        every MuJoCo step. The road is set at each step's start time, so that a road step
-        at a sample boundary acts from that sample on.
+        every MuJoCo step. The road (and the payload force) is set at each step's start
+        time, so that a road step at a sample boundary acts from that sample on.
         """
         m, d = self.model, self.data
         u = float(force_n)
@@ -651,13 +667,13 @@ class MujocoBackend:
         self._force_n = u
         mujoco.mj_step2(m, d)
         for j in range(1, self.substeps):
-            self._set_road((k0 + j) * h)
+            self._set_inputs((k0 + j) * h)
             mujoco.mj_step1(m, d)
             ctrl[0] = self._strut_force_n(u)
             mujoco.mj_step2(m, d)
         self._k_index += 1
         # Bring the derived quantities (positions, contact, acceleration) to the new state.
-        self._set_road(self._k_index * self.sample_time_s)
+        self._set_inputs(self._k_index * self.sample_time_s)
         mujoco.mj_step1(m, d)
         self._ctrl_end_n = ctrl[0] = self._strut_force_n(u)
         mujoco.mj_forwardSkip(m, d, mujoco.mjtStage.mjSTAGE_VEL, 0)

@@ -56,7 +56,7 @@ def _float_range(low: float, high: float) -> list[FloatingPointRange]:
 PARAMETERS = {
     "backend": ("two_dof", "Plant backend: two_dof | mujoco", None, True),
     "vehicle_file": ("config/vehicle/renault_scenic.yaml", "Vehicle YAML file (relative: cwd, then $SUSPENSION_ROOT)", None, True),
-    "scenario_file": ("config/scenarios/step_reference.yaml", "Scenario YAML file: road and duration", None, True),
+    "scenario_file": ("config/scenarios/step_reference.yaml", "Scenario YAML file: road, duration, payload", None, True),
     "tables": ("", "Nonlinear spring/damper table file; empty: linear spring", None, True),
     "geometry_file": ("config/plant/mujoco_geometry.yaml",
                       "MuJoCo backend: suspension geometry YAML (ignored by two_dof)", None, True),
@@ -126,7 +126,7 @@ class PlantNode(Node):
         self.pacing = p["pacing"]
         self.vehicle = load_vehicle(_path_parameter(p, "vehicle_file"))
         self.scenario = load_scenario(_path_parameter(p, "scenario_file"))
-        options = {}
+        options: dict[str, object] = {"payload": self.scenario.payload}   # None: no payload
         if p["tables"]:
             from quarter_car_sim.tables import load_suspension_tables
 

@@ -18,6 +18,15 @@ Definitions (all SI):
   mean |F z_def'|; ``mean_actuator_power_w``: mean F z_def'. Sign: F > 0 pushes the
   chassis up and the wheel down and z_def' > 0 is extension, so F z_def' > 0 is power the
   actuator puts into the car and F z_def' < 0 power it absorbs (a damper: always < 0).
+- ``final_deflection_m``: mean z_def over the last :data:`FINAL_DEFLECTION_WINDOW_S`
+  (the static sag under a payload, for example).
+
+A time window (``compute_kpis(run, window_s=(t0, t1))``, either side None: open) takes
+every KPI over the samples with ``t0 <= t <= t1`` (``duration_s`` and ``samples``
+describe the window, the final values are those at its end), with the references of
+the whole run: the step time (detected over the whole run unless given), z_s(0) and
+F_static. a_w is weighted over the whole run and its RMS taken over the window, so the
+Wk filter's start-up transient at the window start does not count.
 
 Plain numpy, no ROS import.
 """
@@ -29,10 +38,12 @@ from typing import Any
 
 import numpy as np
 
-from .iso2631 import wk_weighted_rms
+from .iso2631 import wk_weighted
 from .run_data import FLAG_END_STOP, RunData
 
 STEP_DETECTION_THRESHOLD_M = 1e-4
+#: ``final_deflection_m`` is the mean deflection over this last part of the run (or window) [s].
+FINAL_DEFLECTION_WINDOW_S = 1.0
 
 
 @dataclass(frozen=True)
@@ -57,6 +68,7 @@ class RunKpis:
     rms_actuator_force_n: float
     mean_abs_actuator_power_w: float
     mean_actuator_power_w: float
+    final_deflection_m: float
 
     def as_dict(self) -> dict[str, Any]:
         """Field name to value."""
@@ -112,27 +124,104 @@ def settling_time(time_s: np.ndarray, values: np.ndarray, start_time_s: float, *
     return float(t_after[last + 1] - start_time_s)
 
 
+#: A time window ``(t0, t1)`` [s]; a None side is open.
+Window = tuple[float | None, float | None]
+
+
+def check_window(window_s: Window | None) -> Window:
+    """``window_s`` as ``(t0, t1)`` [s], None sides open (None: the whole run).
+
+    Raises
+    ------
+    ValueError
+        A bound is not finite, or ``t0 > t1``.
+    """
+    start, end = (None, None) if window_s is None else window_s
+    for bound in (start, end):
+        if bound is not None and not math.isfinite(bound):
+            raise ValueError(f"window bounds must be finite, got {window_s}")
+    if start is not None and end is not None and start > end:
+        raise ValueError(f"window start {start:g} s is after its end {end:g} s")
+    return start, end
+
+
+def window_mask(time_s: np.ndarray, window_s: Window | None, tolerance_s: float = 0.0) -> np.ndarray:
+    """Boolean mask of the times inside ``window_s = (t0, t1)`` (closed; None or a missing side: open).
+
+    ``tolerance_s`` widens both ends (for grids whose times are not exact multiples).
+
+    Raises
+    ------
+    ValueError
+        See :func:`check_window`.
+    """
+    time_s = np.asarray(time_s, dtype=float)
+    start, end = check_window(window_s)
+    mask = np.ones(time_s.shape, bool)
+    if start is not None:
+        mask &= time_s >= start - tolerance_s
+    if end is not None:
+        mask &= time_s <= end + tolerance_s
+    return mask
+
+
 def compute_kpis(run: RunData, *, step_time_s: float | None = None, settling_fraction: float = 0.05,
-                 final_window_s: float = 0.5) -> RunKpis:
-    """All KPIs of ``run``. The step time is taken from the road height unless given."""
-    t = run.time_s
-    if t.size < 2:
-        raise ValueError(f"{run.path}: run has {t.size} samples; at least 2 needed")
+                 final_window_s: float = 0.5, window_s: Window | None = None) -> RunKpis:
+    """All KPIs of ``run`` (see the module docstring), or of the part of it in a time window.
+
+    Parameters
+    ----------
+    run : RunData
+        The recorded run.
+    step_time_s : float, optional
+        Time of the road step [s]; by default detected from the road height (whole run).
+    settling_fraction : float
+        Settling band as a fraction of the step.
+    final_window_s : float
+        The final value of z_s (settling, overshoot) is its mean over this last part [s].
+    window_s : tuple of (float or None), optional
+        ``(t0, t1)`` [s]: the KPIs over ``t0 <= t <= t1`` only (None, or a None side: open).
+
+    Raises
+    ------
+    ValueError
+        Fewer than 2 samples in the run or the window, or an invalid window.
+    """
+    t_run = run.time_s
+    if t_run.size < 2:
+        raise ValueError(f"{run.path}: run has {t_run.size} samples; at least 2 needed")
     dt = run.sample_time_s
-    accel = run.sprung_accel_m_s2
-    step = detect_step_time(t, run.road_height_m) if step_time_s is None else float(step_time_s)
-    # Wk needs uniform samples: resample onto the median spacing (lockstep runs already are).
-    uniform_t = np.arange(t[0], t[-1] + 0.5 * dt, dt)
-    accel_uniform = np.interp(uniform_t, t, accel)
-    z_s = run.sprung_height_m
-    z_def = run.deflection_m
-    before = t < step if math.isfinite(step) else np.ones(t.shape, bool)
-    tire = run.tire_force_n
-    static_load = float(np.median(tire[before])) if np.count_nonzero(before) >= 10 else float(tire[0])
+    tolerance = 0.01 * dt  # sample times from integer-nanosecond stamps, grid from a median spacing
+    keep = window_mask(t_run, window_s, tolerance)
+    if np.count_nonzero(keep) < 2:
+        raise ValueError(f"{run.path}: window {window_s} s holds {np.count_nonzero(keep)} samples of the run "
+                         f"[{t_run[0]:.3f}, {t_run[-1]:.3f}] s; at least 2 needed")
+    step = detect_step_time(t_run, run.road_height_m) if step_time_s is None else float(step_time_s)
+    # References from the whole run: the static tire load before the step, z_s(0).
+    before = t_run < step if math.isfinite(step) else np.ones(t_run.shape, bool)
+    tire_run = run.tire_force_n
+    static_load = float(np.median(tire_run[before])) if np.count_nonzero(before) >= 10 else float(tire_run[0])
     if static_load <= 0:
         static_load = float("nan")
-    end_stop = ((run.flags & FLAG_END_STOP) != 0) | (z_def <= run.travel_min_m) | (z_def >= run.travel_max_m)
-    power = run.applied_force_n * run.deflection_rate_m_s
+    z_s0 = float(run.sprung_height_m[0])
+    # Wk needs uniform samples: resample onto the median spacing (lockstep runs already are),
+    # weight the whole run, then take the window.
+    uniform_t = np.arange(t_run[0], t_run[-1] + 0.5 * dt, dt)
+    if 1.0 / dt > 200.0:
+        weighted = wk_weighted(np.interp(uniform_t, t_run, run.sprung_accel_m_s2), 1.0 / dt)
+        a_w = rms(weighted[window_mask(uniform_t, window_s, tolerance)])
+    else:
+        a_w = float("nan")
+
+    t = t_run[keep]
+    accel = run.sprung_accel_m_s2[keep]
+    z_s = run.sprung_height_m[keep]
+    z_def = run.deflection_m[keep]
+    tire = tire_run[keep]
+    end_stop = (((run.flags[keep] & FLAG_END_STOP) != 0) | (z_def <= run.travel_min_m[keep])
+                | (z_def >= run.travel_max_m[keep]))
+    force = run.applied_force_n[keep]
+    power = force * run.deflection_rate_m_s[keep]
 
     overshoot = 0.0
     if math.isfinite(step) and np.any(t >= step):
@@ -148,8 +237,8 @@ def compute_kpis(run: RunData, *, step_time_s: float | None = None, settling_fra
         step_time_s=step,
         rms_accel_m_s2=rms(accel),
         peak_accel_m_s2=float(np.max(np.abs(accel))),
-        wk_rms_accel_m_s2=wk_weighted_rms(accel_uniform, 1.0 / dt) if 1.0 / dt > 200.0 else float("nan"),
-        peak_sprung_displacement_m=float(np.max(np.abs(z_s - z_s[0]))),
+        wk_rms_accel_m_s2=a_w,
+        peak_sprung_displacement_m=float(np.max(np.abs(z_s - z_s0))),
         sprung_overshoot_m=overshoot,
         settling_time_s=settling_time(t, z_s, step, settling_fraction=settling_fraction,
                                       final_window_s=final_window_s),
@@ -157,8 +246,9 @@ def compute_kpis(run: RunData, *, step_time_s: float | None = None, settling_fra
         end_stop_time_s=float(np.count_nonzero(end_stop) * dt),
         tire_force_std_ratio=float(np.std(tire) / static_load),
         tire_force_peak_ratio=float(np.max(np.abs(tire - static_load)) / static_load),
-        contact_loss_time_s=float(np.count_nonzero(~run.wheel_in_contact) * dt),
-        rms_actuator_force_n=rms(run.applied_force_n),
+        contact_loss_time_s=float(np.count_nonzero(~run.wheel_in_contact[keep]) * dt),
+        rms_actuator_force_n=rms(force),
         mean_abs_actuator_power_w=float(np.mean(np.abs(power))),
         mean_actuator_power_w=float(np.mean(power)),
+        final_deflection_m=float(np.mean(z_def[t >= t[-1] - FINAL_DEFLECTION_WINDOW_S])),
     )

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Sequence
 
 from .figures import psd_figure, time_series_figures
-from .kpis import RunKpis, compute_kpis
+from .kpis import RunKpis, Window, compute_kpis
 from .run_data import RunData, load_run
 
 # (field, column header, scale, format): the Markdown table shows friendlier units.
@@ -33,6 +33,7 @@ COLUMNS = (
     ("contact_loss_time_s", "no contact [s]", 1.0, "{:.3f}"),
     ("rms_actuator_force_n", "RMS force [N]", 1.0, "{:.1f}"),
     ("mean_abs_actuator_power_w", "mean |P| [W]", 1.0, "{:.2f}"),
+    ("final_deflection_m", "final z_def [mm]", 1e3, "{:.1f}"),
 )
 
 
@@ -72,6 +73,16 @@ def kpi_table_text(kpis: Sequence[RunKpis]) -> str:
     return "\n".join(lines)
 
 
+def format_window(window_s: Window) -> str:
+    """``t0 <= t <= t1`` in words, e.g. ``t in [0, 9] s`` or ``t >= 10 s``."""
+    start, end = window_s
+    if start is not None and end is not None:
+        return f"t in [{start:g}, {end:g}] s"
+    if start is not None:
+        return f"t >= {start:g} s"
+    return f"t <= {end:g} s" if end is not None else "the whole run"
+
+
 def _write_text(path: Path, text: str) -> None:
     temporary = path.with_name(f".{path.name}.tmp")
     temporary.write_text(text, encoding="utf-8")
@@ -87,30 +98,35 @@ class AnalysisResult:
     kpis: list[RunKpis] = field(default_factory=list)
     errors: list[str] = field(default_factory=list)
     files: list[Path] = field(default_factory=list)
+    window_s: Window | None = None
 
 
 def analyze_bags(paths: Sequence[str | Path], output_dir: str | Path, labels: Sequence[str] | None = None, *,
                  step_time_s: float | None = None, settling_fraction: float = 0.05,
-                 figures: bool = True) -> AnalysisResult:
+                 figures: bool = True, window_s: Window | None = None) -> AnalysisResult:
     """Analyze bags into ``output_dir`` (created). A bag that cannot be read is reported in
-    ``errors`` and skipped; damaged bags are used as far as they are readable, with a note."""
+    ``errors`` and skipped; damaged bags are used as far as they are readable, with a note.
+
+    ``window_s = (t0, t1)`` takes the KPIs over ``t0 <= t <= t1`` only (see
+    :func:`.kpis.compute_kpis`); the figures still show the whole runs."""
     output = Path(output_dir)
     if labels is not None and len(labels) != len(paths):
         raise ValueError(f"{len(labels)} labels for {len(paths)} bags")
-    result = AnalysisResult(output)
+    result = AnalysisResult(output, window_s=window_s)
+    options = {"step_time_s": step_time_s, "settling_fraction": settling_fraction, "window_s": window_s}
     used_labels: set[str] = set()
     for index, path in enumerate(paths):
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # load_run keeps the notes in run.warnings
                 run = load_run(path, labels[index] if labels else None)
-            kpis = compute_kpis(run, step_time_s=step_time_s, settling_fraction=settling_fraction)
+            kpis = compute_kpis(run, **options)
         except (OSError, ValueError, RuntimeError) as exc:
             result.errors.append(f"{path}: {exc}" if str(path) not in str(exc) else str(exc))
             continue
         if run.label in used_labels:  # two runs of one strategy: keep the labels apart
             run.label = f"{run.label} ({Path(path).stem})"
-            kpis = compute_kpis(run, step_time_s=step_time_s, settling_fraction=settling_fraction)
+            kpis = compute_kpis(run, **options)
         used_labels.add(run.label)
         result.runs.append(run)
         result.kpis.append(kpis)
@@ -134,7 +150,11 @@ def _report_markdown(result: AnalysisResult) -> str:
     for run, k in zip(result.runs, result.kpis):
         lines.append(f"| {run.label} | {run.path.name} | {run.strategy or '-'} | {run.controller_file or '-'} | "
                      f"{run.backend or '-'} | {k.samples} | {k.duration_s:.3f} | {_cell(k.step_time_s, 1, '{:.3f}')} |")
-    lines += ["", "## KPIs", "", kpi_table_markdown(result.kpis),
+    lines += ["", "## KPIs", ""]
+    if result.window_s is not None and result.window_s != (None, None):
+        lines += [f"Over the window {format_window(result.window_s)} of each run (a_w: Wk-weighted over the "
+                  "whole run, RMS over the window).", ""]
+    lines += [kpi_table_markdown(result.kpis),
               "Definitions: docs/recording-analysis.md. Mean actuator power (signed, W): " +
               ", ".join(f"{k.label} {k.mean_actuator_power_w:.2f}" for k in result.kpis) +
               " (positive: the actuator puts energy into the car).", ""]
