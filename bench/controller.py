@@ -2,6 +2,7 @@
 
     python bench/controller.py                    # 60 s real-time runs, 10 s lockstep run
     python bench/controller.py --duration-s 10 --lockstep-duration-s 5
+    python bench/controller.py --controller-file k.yaml   # another file in place of lpv.yaml's (e.g. 2 inputs)
 
 Prints three groups of figures:
 
@@ -44,7 +45,7 @@ def percentiles(values: list[float]) -> str:
             f"max {ordered[-1] * 1e6:8.1f} us  (n={n})")
 
 
-def bench_compute(updates: int) -> None:
+def bench_compute(updates: int, controller_file: str | None = None) -> None:
     import rclpy
     from suspension_msgs.msg import ForceCommand, PlantMeasurement
 
@@ -53,11 +54,14 @@ def bench_compute(updates: int) -> None:
     import yaml
 
     values = yaml.safe_load((REPO / "config/controller/lpv.yaml").read_text())["controller_node"]["ros__parameters"]
+    if controller_file:
+        values["controller_file"] = controller_file
     setup = build_controller(values, base_dir=REPO)
     strategy = setup.strategy
     runtime = ControllerRuntime(setup.strategy, setup.settings)
     print(f"== compute per update ({setup.controller_file}, order {strategy.controller.order}, "
-          f"{strategy.controller.n_vertices} vertices, {strategy.anti_windup_note})")
+          f"{strategy.controller.n_vertices} vertices, inputs {', '.join(strategy.controller.inputs)}, "
+          f"{strategy.anti_windup_note})")
     # 1 Hz sweep to 80 % of the compression travel: the schedule crosses its whole range.
     samples = [(-0.072 * math.sin(2 * math.pi * k / 1000.0) ** 2, 0.2 * math.cos(k / 100.0), 0.5) for k in range(updates)]
     now = time.perf_counter_ns
@@ -70,9 +74,12 @@ def bench_compute(updates: int) -> None:
     sched.reset()
     alpha = strategy.alpha_of(0.5)
     ctrl = strategy.controller
-    for d, _, _ in samples:
+    # The controller's measurement y per sample, in its inputs' order (a float for one input).
+    columns = [{"deflection_m": 0, "sprung_accel_m_s2": 2}[name] for name in ctrl.inputs]
+    measured = [s[columns[0]] if len(columns) == 1 else tuple(s[j] for j in columns) for s in samples]
+    for y in measured:
         t0 = now()
-        u = ctrl.output(alpha, d)
+        u = ctrl.output(alpha, y)
         ctrl.commit(u, u)
         t_blend.append((now() - t0) * 1e-9)
     ctrl.reset()
@@ -143,7 +150,7 @@ def loop_summary(label: str, periods: list[float], updates: int, missed: int) ->
     return fraction
 
 
-def bench_realtime(duration_s: float) -> None:
+def bench_realtime(duration_s: float, controller_file: str | None = None) -> None:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
@@ -161,7 +168,8 @@ def bench_realtime(duration_s: float) -> None:
         bare_fraction = loop_summary("bare 1 ms loop (no ROS)", bare_stats.all_periods_s, bare.updates,
                                      bare.missed_periods)
         rclpy.init(args=["--ros-args", "--params-file", str(REPO / "config/controller/lpv.yaml"),
-                         "-p", "mode:=realtime"])
+                         "-p", "mode:=realtime"] + (["-p", f"controller_file:={controller_file}"] if controller_file
+                                                    else []))
         node = ControllerNode()
         node.statistics.keep_all = True
         node.compute_statistics.keep_all = True
@@ -189,12 +197,13 @@ def bench_realtime(duration_s: float) -> None:
         plant.wait(timeout=20)
 
 
-def bench_lockstep(duration_s: float) -> None:
+def bench_lockstep(duration_s: float, controller_file: str | None = None) -> None:
     print(f"== lockstep, two processes (plant_node two_dof + controller_node LPV), {duration_s:.0f} s simulated")
     for strategy in ("lpv", "passive"):
+        overrides = ["-p", f"controller_file:={controller_file}"] if controller_file and strategy == "lpv" else []
         controller = subprocess.Popen(
             ["ros2", "run", "suspension_control", "controller_node", "--ros-args", "--params-file",
-             str(REPO / f"config/controller/{strategy}.yaml"), "-p", "mode:=lockstep"],
+             str(REPO / f"config/controller/{strategy}.yaml"), "-p", "mode:=lockstep"] + overrides,
             stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT, start_new_session=True)
         try:
             plant = start_plant("lockstep", duration_s, "step_reference.yaml", 1)
@@ -216,16 +225,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration-s", type=float, default=60.0, help="real-time run length, each loop [s]")
     parser.add_argument("--lockstep-duration-s", type=float, default=10.0, help="simulated lockstep length [s]")
     parser.add_argument("--skip", choices=("compute", "realtime", "lockstep"), action="append", default=[])
+    parser.add_argument("--controller-file", default=None,
+                        help="vertex-controller file in place of config/controller/lpv.yaml's (one parameter)")
     args = parser.parse_args(argv)
+    if args.controller_file:
+        args.controller_file = str(Path(args.controller_file).resolve())
     os.environ.setdefault("ROS_DOMAIN_ID", str(random.randint(101, 200)))
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.chdir(REPO)
     if "compute" not in args.skip:
-        bench_compute(args.updates)
+        bench_compute(args.updates, args.controller_file)
     if "realtime" not in args.skip:
-        bench_realtime(args.duration_s)
+        bench_realtime(args.duration_s, args.controller_file)
     if "lockstep" not in args.skip:
-        bench_lockstep(args.lockstep_duration_s)
+        bench_lockstep(args.lockstep_duration_s, args.controller_file)
     return 0
 
 

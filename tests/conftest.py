@@ -93,3 +93,73 @@ def start_process(tmp_path: Path) -> Iterator[Callable[..., ManagedProcess]]:
     yield _start
     for proc in reversed(started):
         proc.stop()
+
+
+def _with_acceleration_feedback(controller, c_sky_n_s_per_m: float, time_constant_s: float = 1.0):
+    """A two-input controller ``[z_def, z_s''] -> u_hinf``: ``controller`` (input z_def) minus ``c_sky v``.
+
+    ``v' = -v / tau + z_s''`` is the leaky integral of the chassis acceleration (the chassis
+    velocity estimate of the Skyhook strategy), an extra state; the direct term of the
+    acceleration is 0 in continuous time.
+    """
+    import numpy as np
+
+    from suspension_control.design.models import StateSpace
+
+    n = controller.A.shape[0]
+    a = np.block([[controller.A, np.zeros((n, 1))], [np.zeros((1, n)), np.full((1, 1), -1.0 / time_constant_s)]])
+    b = np.block([[controller.B, np.zeros((n, 1))], [np.zeros((1, 1)), np.ones((1, 1))]])
+    c = np.hstack([controller.C, np.full((1, 1), -float(c_sky_n_s_per_m))])
+    d = np.hstack([controller.D, np.zeros((1, 1))])
+    return StateSpace(a, b, c, d)
+
+
+@pytest.fixture(scope="session")
+def acceleration_feedback() -> Callable[..., object]:
+    """``f(controller, c_sky_n_s_per_m, time_constant_s=1.0)``: add a leaky-integrated z_s'' input (see above)."""
+    return _with_acceleration_feedback
+
+
+def _controller_set(controllers, inputs=("deflection_m",), c0_n_s_per_m: float = 1500.0,
+                    sample_time_s: float = 1e-3, bounds=(0.1, 0.9)):
+    """A valid vertex-controller set on the nominal car from continuous ``controllers`` (Tustin here).
+
+    One controller: an LTI set (no parameter); two: an LPV set over rho1 in ``bounds``.
+    The design hash is the real one, so the set can be saved (which also checks stability).
+    """
+    import numpy as np
+
+    from quarter_car_sim.vehicle import VehicleParameters
+    from suspension_control.design.controller_file import (ControllerVertex, StateSpaceMatrices,
+                                                           VertexControllerSet, design_hash)
+    from suspension_control.design.discretize import discretize
+
+    controllers = [controllers] if hasattr(controllers, "A") else list(controllers)
+    lpv = len(controllers) == 2
+    vertices = tuple(
+        ControllerVertex(np.array([bounds[i]]) if lpv else np.zeros(0), StateSpaceMatrices.from_state_space(k),
+                         StateSpaceMatrices.from_state_space(discretize(k, sample_time_s, "tustin")))
+        for i, k in enumerate(controllers))
+    metadata = {"vehicle": VehicleParameters().to_dict()}
+    return VertexControllerSet(
+        "test_lpv" if lpv else "test_lti", ("rho1",) if lpv else (),
+        np.array([list(bounds)]) if lpv else np.zeros((0, 2)), vertices, sample_time_s, "tustin", c0_n_s_per_m, 1.0,
+        design_hash(metadata, sample_time_s, "tustin", c0_n_s_per_m, inputs), metadata, tuple(inputs))
+
+
+@pytest.fixture(scope="session")
+def controller_set_factory() -> Callable[..., object]:
+    """``f(controllers, inputs=("deflection_m",), c0_n_s_per_m=1500.0)``: a valid set (see above)."""
+    return _controller_set
+
+
+@pytest.fixture(scope="session")
+def write_controller_file() -> Callable[..., Path]:
+    """``f(path, controllers, inputs=("deflection_m",))``: save a valid set (see above) and return ``path``."""
+    from suspension_control.design.controller_file import save_vertex_controllers
+
+    def write(path: Path, controllers, inputs=("deflection_m",), **options) -> Path:
+        save_vertex_controllers(_controller_set(controllers, inputs, **options), path)
+        return path
+
+    return write

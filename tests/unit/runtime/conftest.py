@@ -1,14 +1,13 @@
 """Vertex-controller sets built in the tests (no synthesis needed): small, known controllers."""
 from __future__ import annotations
 
+import functools
 from typing import Callable, Sequence
 
 import numpy as np
 import pytest
 
-from suspension_control.design.controller_file import (ControllerVertex, StateSpaceMatrices,
-                                                       VertexControllerSet)
-from suspension_control.design.discretize import discretize
+from suspension_control.design.controller_file import VertexControllerSet
 from suspension_control.design.models import StateSpace
 
 
@@ -23,26 +22,26 @@ def lowpass_controller(gain_n_m: float, corner_hz: float, direct_n_m: float, ord
     return StateSpace(a, b, c, np.array([[-direct_n_m]]))
 
 
-def make_vertex_set(gains_n_m: Sequence[float], *, direct_n_m: float = 500.0, order: int = 6,
-                    bounds: Sequence[float] = (0.1, 0.9), corner_hz: float = 5.0,
-                    sample_time_s: float = 1e-3, c0_n_s_per_m: float = 1500.0) -> VertexControllerSet:
-    """One vertex per gain (1 gain: LTI, no parameter; 2 gains: LPV over rho1 in ``bounds``)."""
-    lpv = len(gains_n_m) == 2
-    vertices = []
-    for index, gain in enumerate(gains_n_m):
-        continuous = lowpass_controller(gain, corner_hz, direct_n_m * (1 + index), order)
-        discrete = discretize(continuous, sample_time_s, "tustin")
-        coords = np.array([bounds[index]]) if lpv else np.zeros(0)
-        vertices.append(ControllerVertex(coords, StateSpaceMatrices.from_state_space(continuous),
-                                         StateSpaceMatrices.from_state_space(discrete)))
-    return VertexControllerSet(
-        name="test_lpv" if lpv else "test_lti",
-        parameter_names=("rho1",) if lpv else (),
-        bounds=np.array([list(bounds)]) if lpv else np.zeros((0, 2)),
-        vertices=tuple(vertices), sample_time_s=sample_time_s, discretization="tustin",
-        c0_n_s_per_m=c0_n_s_per_m, gamma=1.0, design_hash="sha256:test", metadata={})
+def make_vertex_set(gains_n_m: Sequence[float], *, build: Callable, augment: Callable, direct_n_m: float = 500.0,
+                    order: int = 6, bounds: Sequence[float] = (0.1, 0.9), corner_hz: float = 5.0,
+                    sample_time_s: float = 1e-3, c0_n_s_per_m: float = 1500.0,
+                    sky_n_s_per_m: Sequence[float] = ()) -> VertexControllerSet:
+    """One vertex per gain (1 gain: LTI, no parameter; 2 gains: LPV over rho1 in ``bounds``).
+
+    With ``sky_n_s_per_m`` (one per vertex) the vertices take the inputs
+    ``[deflection_m, sprung_accel_m_s2]``: ``augment(controller, c_sky)`` adds the
+    leaky-integrated acceleration (the ``acceleration_feedback`` fixture). ``build`` is the
+    ``controller_set_factory`` fixture.
+    """
+    controllers = [lowpass_controller(gain, corner_hz, direct_n_m * (1 + index), order)
+                   for index, gain in enumerate(gains_n_m)]
+    inputs = ("deflection_m",)
+    if sky_n_s_per_m:
+        controllers = [augment(k, c_sky) for k, c_sky in zip(controllers, sky_n_s_per_m)]
+        inputs = ("deflection_m", "sprung_accel_m_s2")
+    return build(controllers, inputs, c0_n_s_per_m=c0_n_s_per_m, sample_time_s=sample_time_s, bounds=tuple(bounds))
 
 
 @pytest.fixture
-def vertex_set_factory() -> Callable[..., VertexControllerSet]:
-    return make_vertex_set
+def vertex_set_factory(acceleration_feedback, controller_set_factory) -> Callable[..., VertexControllerSet]:
+    return functools.partial(make_vertex_set, build=controller_set_factory, augment=acceleration_feedback)

@@ -46,7 +46,8 @@ def test_every_parameter_has_a_description_and_numbers_a_range() -> None:
      ["one-vertex"]),
     ({"strategy": "lpv", "controller_file": "config/controllers/lpv.yaml", "sample_time_s": 0.002},
      ["sample_time_s"]),
-    ({"strategy": "lpv", "controller_file": "config/controllers/lpv.yaml", "rho_min": 0.05}, ["outside", "rho1"]),
+    ({"strategy": "lpv", "controller_file": "config/controllers/lpv.yaml", "rho_max": 10.0},
+     ["outside", "bounds"]),  # beyond any design's scheduling bounds
     ({"force_limit_n": -1.0}, ["force_limit_n", "outside"]),
     ({"strategy": "magic"}, ["strategy", "magic"]),
     ({"no_such_parameter": 1}, ["no_such_parameter"]),
@@ -104,3 +105,20 @@ def test_skyhook_strategy_applies_the_design_law() -> None:
         accel, rate = math.sin(k * 0.01), 0.1 * math.cos(k * 0.02)
         force = strategy.compute(0.0, rate, accel)
         assert force == pytest.approx(skyhook_force(reference.update(accel), rate, alpha, c_sky))
+
+
+def test_two_input_file_builds_and_bad_inputs_are_refused(tmp_path: Path, acceleration_feedback,
+                                                          write_controller_file) -> None:
+    """A [z_def, z_s''] file: the strategy takes both (logged); an unknown input refuses, naming file and field."""
+    from suspension_control.design.models import static_gain_controller
+    law = acceleration_feedback(static_gain_controller([[-5000.0]]), 2000.0)
+    path = write_controller_file(tmp_path / "two.yaml", law, ("deflection_m", "sprung_accel_m_s2"))
+    setup = build_controller({"strategy": "lti", "controller_file": str(path)}, base_dir=REPO)
+    assert setup.strategy.controller.inputs == ("deflection_m", "sprung_accel_m_s2")
+    assert "controller inputs: deflection_m, sprung_accel_m_s2" in setup.notes
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(path.read_text().replace("inputs: [deflection_m, sprung_accel_m_s2]",
+                                            "inputs: [deflection_m, sprung_jerk_m_s3]"))
+    with pytest.raises(SetupError) as err:
+        build_controller({"strategy": "lti", "controller_file": str(bad)}, base_dir=REPO)
+    assert str(bad) in str(err.value) and "inputs[1]" in str(err.value) and "sprung_jerk_m_s3" in str(err.value)

@@ -33,18 +33,22 @@ def test_messages_constants_match_the_core() -> None:
         FAULT_INVALID_MEASUREMENT, FAULT_STALE_MEASUREMENT, FAULT_STATE_DIVERGED, FAULT_FORCE_SATURATED)
 
 
+@pytest.mark.parametrize("sky", [(), (2000.0, 800.0)], ids=["deflection", "deflection+accel"])
 @pytest.mark.parametrize("bad", [
-    (math.nan, 0.1, 0.0), (0.0, math.inf, 0.0), (0.0, 0.1, -math.inf),
+    (math.nan, 0.1, 0.0), (0.0, math.inf, 0.0), (0.0, 0.1, -math.inf), (0.0, 0.1, math.nan),
     (0.5, 0.1, 0.0),       # deflection far beyond the travel
     (0.0, 50.0, 0.0),      # implausible rate
     (0.0, 0.1, 1e4),       # implausible acceleration
 ])
-def test_invalid_measurement_gives_failsafe_damping_then_recovers(vertex_set_factory, bad) -> None:
-    runtime = ControllerRuntime(lpv(vertex_set_factory([20000.0, 5000.0])), SETTINGS)
+def test_invalid_measurement_gives_failsafe_damping_then_recovers(vertex_set_factory, bad, sky) -> None:
+    """Also for a controller that takes the acceleration: a bad one never reaches its state."""
+    strategy = lpv(vertex_set_factory([20000.0, 5000.0], sky_n_s_per_m=sky))
+    runtime = ControllerRuntime(strategy, SETTINGS)
     for k in range(100):
         runtime.step(*sine(k))
     assert not runtime.failsafe
     force = runtime.step(*bad)
+    assert np.all(np.isfinite(strategy.controller.state))
     assert runtime.failsafe and runtime.fault_flags & FAULT_INVALID_MEASUREMENT
     rate = bad[1] if math.isfinite(bad[1]) and abs(bad[1]) <= 5.0 else sine(99)[1]
     assert force == pytest.approx(-1500.0 * rate)

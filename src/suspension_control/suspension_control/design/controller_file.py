@@ -2,9 +2,10 @@
 
 One file holds the controllers of a polytopic LPV design (``2**n`` vertices) or of an
 LTI design (one vertex, no scheduling parameter), each in continuous and discrete form,
-with everything needed to check and reproduce it. Writing is atomic (temp file then
-``os.replace``); loading checks every field and fails with a :class:`ControllerFileError`
-naming the file and the field.
+with everything needed to check and reproduce it. The controllers' inputs are named
+measurements (``inputs``, version 2; a version-1 file has the deflection alone). Writing
+is atomic (temp file then ``os.replace``) and always writes version 2; loading checks
+every field and fails with a :class:`ControllerFileError` naming the file and the field.
 
 Plain Python + numpy, no ROS.
 """
@@ -25,11 +26,16 @@ import yaml
 from quarter_car_sim.vehicle import ConfigError, VehicleParameters, load_yaml_file
 
 from .discretize import METHODS, discretize, sampled_loop, spectral_radius
-from .models import StateSpace, controller_loop, quarter_car
+from .models import CONTROLLER_INPUTS, StateSpace, controller_loop, measured_rows, quarter_car
 from .polytope import polytope_weights, vertex_coordinates
 
 FORMAT_NAME = "suspension_control/vertex_controllers"
-FORMAT_VERSION = 1
+#: The version :func:`save_vertex_controllers` writes (2: the ``inputs`` list).
+FORMAT_VERSION = 2
+#: Versions :func:`load_vertex_controllers` reads. Version 1 has no ``inputs``: its one input is z_def.
+READABLE_VERSIONS: tuple[int, ...] = (1, 2)
+#: The inputs of a version-1 file, and the default of :class:`VertexControllerSet`.
+DEFLECTION_ONLY: tuple[str, ...] = ("deflection_m",)
 #: Metadata entries that are design inputs: they enter the design hash.
 HASHED_METADATA_KEYS: tuple[str, ...] = ("vehicle", "weights", "scheduling", "synthesis")
 #: Relative tolerance between the stored discrete matrices and a fresh discretization.
@@ -58,7 +64,7 @@ class ControllerFileError(ConfigError):
 
 @dataclass(frozen=True)
 class StateSpaceMatrices:
-    """Controller matrices: input y = measured deflection z_def [m], output u_hinf [N]."""
+    """Controller matrices: inputs y (the file's ``inputs``, one column of B and D each), output u_hinf [N]."""
 
     A: np.ndarray
     B: np.ndarray
@@ -98,6 +104,9 @@ class VertexControllerSet:
 
     Vertex ``i`` sits at ``bounds[j, 0]`` when bit ``j`` of ``i`` is 0 and at
     ``bounds[j, 1]`` when it is 1. The force applied is ``u = u_hinf - c0 z_def'``.
+    The controller inputs ``y`` are the measurements named by ``inputs`` (names of
+    :data:`~suspension_control.design.models.CONTROLLER_INPUTS`), in the order of the
+    columns of B and D; the default is the deflection alone (a version-1 file).
     """
 
     name: str
@@ -110,10 +119,15 @@ class VertexControllerSet:
     gamma: float
     design_hash: str
     metadata: dict = field(default_factory=dict)
+    inputs: tuple[str, ...] = DEFLECTION_ONLY
 
     @property
     def n_params(self) -> int:
         return len(self.parameter_names)
+
+    @property
+    def n_inputs(self) -> int:
+        return len(self.inputs)
 
     @property
     def n_states(self) -> int:
@@ -128,6 +142,11 @@ class VertexControllerSet:
             Scheduling values, shape ``(n_params,)`` (clipped to the bounds); ``()`` for LTI.
         form : {"discrete", "continuous"}
             Which matrices to blend (the runtime blends the discrete ones).
+
+        Returns
+        -------
+        StateSpaceMatrices
+            B and D with one column per entry of :attr:`inputs`.
         """
         alpha = polytope_weights(np.asarray(rho, dtype=float), self.bounds)
         mats = [getattr(v, form) for v in self.vertices]
@@ -139,7 +158,8 @@ class VertexControllerSet:
         return VehicleParameters.from_mapping(self.metadata["vehicle"])
 
 
-def design_hash(metadata: Mapping[str, Any], sample_time_s: float, discretization: str, c0_n_s_per_m: float) -> str:
+def design_hash(metadata: Mapping[str, Any], sample_time_s: float, discretization: str, c0_n_s_per_m: float,
+                inputs: Sequence[str] = DEFLECTION_ONLY) -> str:
     """SHA-256 of the design inputs (canonical JSON of the hashed metadata and the sampling).
 
     Parameters
@@ -148,17 +168,23 @@ def design_hash(metadata: Mapping[str, Any], sample_time_s: float, discretizatio
         Must hold the keys of :data:`HASHED_METADATA_KEYS` (missing ones hash as null).
     sample_time_s, discretization, c0_n_s_per_m
         The file-level design inputs.
+    inputs : sequence of str
+        The controller inputs, in order. Hashed as the entry ``inputs`` except for the
+        deflection alone, which hashes as before the entry existed: a version-1 file keeps
+        its hash, read and written again as version 2.
 
     Returns
     -------
     str
         ``"sha256:<hex>"``.
     """
-    inputs = {key: metadata.get(key) for key in HASHED_METADATA_KEYS}
-    inputs["sample_time_s"] = float(sample_time_s)
-    inputs["discretization"] = str(discretization)
-    inputs["c0_n_s_per_m"] = float(c0_n_s_per_m)
-    text = json.dumps(_plain(inputs), sort_keys=True, separators=(",", ":"), allow_nan=True)
+    hashed = {key: metadata.get(key) for key in HASHED_METADATA_KEYS}
+    hashed["sample_time_s"] = float(sample_time_s)
+    hashed["discretization"] = str(discretization)
+    hashed["c0_n_s_per_m"] = float(c0_n_s_per_m)
+    if tuple(inputs) != DEFLECTION_ONLY:
+        hashed["inputs"] = list(inputs)
+    text = json.dumps(_plain(hashed), sort_keys=True, separators=(",", ":"), allow_nan=True)
     return "sha256:" + hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
@@ -181,9 +207,19 @@ def load_vertex_controllers(path: str | Path, *, check_stability: bool = True) -
     ------
     ControllerFileError
         Naming the file and the field: unreadable file, malformed YAML, wrong format or
-        version, missing field, wrong shape, non-finite value, vertex coordinates not in
-        vertex order, discrete matrices that do not match the sample time and method,
-        design hash mismatch, or an unstable vertex closed loop.
+        version, missing field, bad ``inputs`` (not a non-empty list of distinct known
+        names; ``inputs[i]`` for one entry), wrong shape (B and D need one column per
+        input), non-finite value, vertex coordinates not in vertex order, discrete matrices
+        that do not match the sample time and method, design hash mismatch, or an unstable
+        vertex closed loop.
+
+    Notes
+    -----
+    A version-1 file (no ``inputs``) loads with ``inputs = ("deflection_m",)``. The inputs
+    need not include ``deflection_m``: the schedule, the input checks, the fail-safe law
+    and the ``-c0 z_def'`` term take the deflection and its rate from the measurement
+    itself, not from the controller's inputs (only the ``conditioned`` anti-windup needs
+    a deflection input, and says so).
     """
     path = Path(path)
     try:
@@ -237,6 +273,7 @@ def dump_vertex_controllers(controllers: VertexControllerSet) -> str:
         "format": FORMAT_NAME,
         "version": FORMAT_VERSION,
         "name": controllers.name,
+        "inputs": _FlowList(controllers.inputs),
         "parameter_names": list(controllers.parameter_names),
         "bounds": _FlowList([_FlowList(row) for row in _plain(np.asarray(controllers.bounds).reshape(-1, 2))]),
         "sample_time_s": float(controllers.sample_time_s),
@@ -255,8 +292,10 @@ def dump_vertex_controllers(controllers: VertexControllerSet) -> str:
         ],
         "metadata": _plain(controllers.metadata),
     }
+    signals = ", ".join(f"{name} [{CONTROLLER_INPUTS[name].unit}]" if name in CONTROLLER_INPUTS else name
+                        for name in controllers.inputs)
     header = (f"# Vertex-controller file ({FORMAT_NAME} v{FORMAT_VERSION}), see docs/controller-file.md.\n"
-              "# Controller input y = z_def [m], output u_hinf [N]; applied force u = u_hinf - c0 z_def'.\n")
+              f"# Controller inputs y = [{signals}], output u_hinf [N]; applied force u = u_hinf - c0 z_def'.\n")
     return header + yaml.dump(doc, Dumper=_Dumper, sort_keys=False, width=4096, allow_unicode=True)
 
 
@@ -329,8 +368,22 @@ def _parse(data: Any, path: Path) -> VertexControllerSet:
     if fmt != FORMAT_NAME:
         raise ControllerFileError(path, "format", f"expected {FORMAT_NAME!r}, got {fmt!r}")
     version = _require(data, "version", path)
-    if version != FORMAT_VERSION:
-        raise ControllerFileError(path, "version", f"unsupported version {version!r} (this loader reads {FORMAT_VERSION})")
+    if not isinstance(version, int) or isinstance(version, bool) or version not in READABLE_VERSIONS:
+        raise ControllerFileError(path, "version", f"unsupported version {version!r} (this loader reads "
+                                                   f"{', '.join(map(str, READABLE_VERSIONS))})")
+    if version == 1:
+        if "inputs" in data:
+            raise ControllerFileError(path, "inputs", "not a field of version 1 (its one input is z_def): "
+                                                      "write version: 2 to name the inputs")
+        inputs = DEFLECTION_ONLY
+    else:
+        inputs_raw = _require(data, "inputs", path)
+        if not isinstance(inputs_raw, list):
+            raise ControllerFileError(path, "inputs", f"expected a list of input names, got {inputs_raw!r}")
+        for i, entry in enumerate(inputs_raw):
+            if not isinstance(entry, str):
+                raise ControllerFileError(path, f"inputs[{i}]", f"expected an input name, got {entry!r}")
+        inputs = tuple(inputs_raw)
     name = _require(data, "name", path)
     if not isinstance(name, str) or not name:
         raise ControllerFileError(path, "name", "expected a non-empty string")
@@ -378,11 +431,28 @@ def _parse(data: Any, path: Path) -> VertexControllerSet:
         gamma=_number(_require(data, "gamma", path), path, "gamma"),
         design_hash=design,
         metadata=dict(metadata),
+        inputs=inputs,
     )
+
+
+def _validate_inputs(inputs: Any, path: str | Path) -> tuple[str, ...]:
+    """The ``inputs`` checks: a non-empty sequence of distinct names of ``CONTROLLER_INPUTS``."""
+    if not isinstance(inputs, (tuple, list)) or not inputs:
+        raise ControllerFileError(path, "inputs", f"expected a non-empty list of input names (known: "
+                                                  f"{', '.join(CONTROLLER_INPUTS)}), got {inputs!r}")
+    for i, name in enumerate(inputs):
+        if not isinstance(name, str) or name not in CONTROLLER_INPUTS:
+            raise ControllerFileError(path, f"inputs[{i}]", f"unknown input {name!r} (known: "
+                                                            f"{', '.join(CONTROLLER_INPUTS)})")
+        if name in inputs[:i]:
+            raise ControllerFileError(path, f"inputs[{i}]", f"{name!r} is listed twice")
+    return tuple(inputs)
 
 
 def _validate(c: VertexControllerSet, path: str | Path, *, check_stability: bool) -> None:
     """Every check of the format, on a parsed file or on an object about to be written."""
+    inputs = _validate_inputs(c.inputs, path)
+    n_in = len(inputs)
     n = len(c.parameter_names)
     if len(set(c.parameter_names)) != n:
         raise ControllerFileError(path, "parameter_names", "names must be distinct")
@@ -425,13 +495,14 @@ def _validate(c: VertexControllerSet, path: str | Path, *, check_stability: bool
             nk = m.A.shape[0] if m.A.ndim == 2 else -1
             if n_states is None:
                 n_states = nk
-            expected = {"A": (n_states, n_states), "B": (n_states, 1), "C": (1, n_states), "D": (1, 1)}
+            expected = {"A": (n_states, n_states), "B": (n_states, n_in), "C": (1, n_states), "D": (1, n_in)}
             for name, shape in expected.items():
                 value = np.asarray(getattr(m, name))
                 if value.shape != shape:
                     raise ControllerFileError(path, f"{where}.{form}.{name}",
                                               f"expected shape {shape} (all vertices share one state dimension, "
-                                              f"1 input z_def, 1 output u_hinf), got {value.shape}")
+                                              f"one column per input {', '.join(inputs)}, 1 output u_hinf), "
+                                              f"got {value.shape}")
                 if not np.all(np.isfinite(value)):
                     raise ControllerFileError(path, f"{where}.{form}.{name}", "contains non-finite values")
         fresh = discretize(vertex.continuous.as_state_space(), c.sample_time_s, c.discretization)
@@ -442,22 +513,26 @@ def _validate(c: VertexControllerSet, path: str | Path, *, check_stability: bool
                 raise ControllerFileError(path, f"{where}.discrete.{name}",
                                           f"does not match the {c.discretization} discretization of the continuous "
                                           f"controller at sample_time_s = {c.sample_time_s}")
-    expected_hash = design_hash(c.metadata, c.sample_time_s, c.discretization, c.c0_n_s_per_m)
+    expected_hash = design_hash(c.metadata, c.sample_time_s, c.discretization, c.c0_n_s_per_m, inputs)
     if c.design_hash != expected_hash:
         raise ControllerFileError(path, "design_hash",
                                   f"does not match the design inputs in the file (expected {expected_hash}, got "
                                   f"{c.design_hash}): the file was edited or is corrupt")
     if not check_stability:
         return
+    car = quarter_car(vehicle, c.c0_n_s_per_m)
+    rows = measured_rows(inputs)
     for i, vertex in enumerate(c.vertices):
         where = f"vertices[{i}]"
-        loop = controller_loop(vehicle, vertex.continuous.as_state_space(), c.c0_n_s_per_m)
+        try:
+            loop = controller_loop(vehicle, vertex.continuous.as_state_space(), c.c0_n_s_per_m, inputs)
+        except ValueError as exc:  # an algebraic loop with no solution
+            raise ControllerFileError(path, f"{where}.continuous.D", str(exc)) from exc
         worst = float(np.max(np.linalg.eigvals(loop.A).real))
         if not worst < 0.0:
             raise ControllerFileError(path, f"{where}.continuous",
                                       f"closed loop on the nominal car is unstable (max Re(eig) = {worst:.4g})")
-        car = quarter_car(vehicle, c.c0_n_s_per_m)
-        radius = spectral_radius(sampled_loop(car, vertex.discrete.as_state_space(), c.sample_time_s).A)
+        radius = spectral_radius(sampled_loop(car, vertex.discrete.as_state_space(), c.sample_time_s, rows).A)
         if not radius < 1.0:
             raise ControllerFileError(path, f"{where}.discrete",
                                       f"closed loop sampled at {c.sample_time_s} s is unstable "

@@ -16,7 +16,7 @@ from .controller_file import VertexControllerSet
 from .criterion import TERM_NAMES, criterion_terms
 from .discretize import discretize, sampled_loop, spectral_radius
 from .hinf_norm import frequency_response
-from .models import StateSpace, controller_loop, quarter_car
+from .models import StateSpace, controller_loop, measured_rows, quarter_car
 
 
 def discrete_frequency_response(loop: StateSpace, sample_time_s: float, f_hz: np.ndarray) -> np.ndarray:
@@ -27,10 +27,18 @@ def discrete_frequency_response(loop: StateSpace, sample_time_s: float, f_hz: np
 
 
 def compare(controllers: VertexControllerSet, rho_values: np.ndarray, delay_samples: int = 0) -> dict:
-    """Worst-case differences over ``rho_values`` between continuous and discrete loops."""
+    """Worst-case differences over ``rho_values`` between continuous and discrete loops.
+
+    Works for any of the file's ``inputs``: the continuous loop with
+    :func:`~suspension_control.design.models.controller_loop`, the sampled one with
+    :func:`~suspension_control.design.discretize.sampled_loop` on the same measured rows.
+    """
     vehicle = controllers.vehicle()
     T = controllers.sample_time_s
     car = quarter_car(vehicle, controllers.c0_n_s_per_m)
+    # The sampled loop reads an acceleration input as the plant produces it, under the force
+    # of the previous sample (discretize.sampled_loop); the continuous one, instantaneously.
+    rows = measured_rows(controllers.inputs)
     f = np.linspace(0.1, 30.0, 600)
     out = {"max_rel_response_change": {}, "max_spectral_radius": {}, "max_term_change": {}}
     # Direct comparison of the two schemes: the controllers' own frequency responses.
@@ -40,7 +48,9 @@ def compare(controllers: VertexControllerSet, rho_values: np.ndarray, delay_samp
         kbd = controllers.blended(point, form="discrete").as_state_space()
         kdb = discretize(controllers.blended(point, form="continuous").as_state_space(), T, controllers.discretization)
         ga, gb = discrete_frequency_response(kbd, T, f), discrete_frequency_response(kdb, T, f)
-        worst_scheme = max(worst_scheme, float(np.max(np.abs(ga - gb)) / np.max(np.abs(gb))))
+        # Per input (the inputs have different units), relative to that input's largest gain.
+        per_input = np.max(np.abs(ga - gb), axis=(0, 1)) / np.maximum(np.max(np.abs(gb), axis=(0, 1)), 1e-300)
+        worst_scheme = max(worst_scheme, float(np.max(per_input)))
     out["max_rel_controller_difference_between_schemes"] = worst_scheme
     for scheme in ("blend_discrete", "discretize_blend"):
         worst_resp, worst_radius, worst_terms = 0.0, 0.0, np.zeros(4)
@@ -51,8 +61,8 @@ def compare(controllers: VertexControllerSet, rho_values: np.ndarray, delay_samp
                 kd = controllers.blended(point, form="discrete").as_state_space()
             else:
                 kd = discretize(kc, T, controllers.discretization)
-            loop_c = controller_loop(vehicle, kc, controllers.c0_n_s_per_m)
-            loop_d = sampled_loop(car, kd, T, delay_samples=delay_samples)
+            loop_c = controller_loop(vehicle, kc, controllers.c0_n_s_per_m, controllers.inputs)
+            loop_d = sampled_loop(car, kd, T, rows, delay_samples=delay_samples)
             worst_radius = max(worst_radius, spectral_radius(loop_d.A))
             gc = np.abs(frequency_response(loop_c, 2 * np.pi * f)[:, :, 0])
             gd = np.abs(discrete_frequency_response(loop_d, T, f)[:, :, 0])

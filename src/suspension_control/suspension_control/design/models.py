@@ -2,13 +2,15 @@
 
 State of every plant model here: ``x_p = [z_s, z_s', z_us, z_us']`` (SI: m, m/s),
 z positive upward, deflection ``z_def = z_s - z_us``. The road height ``z_r`` enters
-through the tire spring only, so no road derivative is needed.
+through the tire spring only, so no road derivative is needed. A controller measures
+some of the outputs (:data:`CONTROLLER_INPUTS`, :func:`measured_rows`).
 
 Plain numpy, no ROS.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
 
@@ -16,6 +18,33 @@ from quarter_car_sim.vehicle import VehicleParameters
 
 #: Names of the physical outputs every closed loop here exposes, in this order.
 OUTPUT_NAMES: tuple[str, ...] = ("z_s", "z_def", "z_s_acc", "z_us")
+
+@dataclass(frozen=True)
+class ControllerInput:
+    """A measurement a controller may take as an input.
+
+    Attributes
+    ----------
+    car_output : str
+        The output of :func:`quarter_car` it is (one of :data:`OUTPUT_NAMES`).
+    unit : str
+        Its SI unit.
+    meaning : str
+        What it is, in words.
+    """
+
+    car_output: str
+    unit: str
+    meaning: str
+
+
+#: The measurements a controller may take as inputs: the vocabulary of the vertex-controller
+#: file's ``inputs`` (docs/controller-file.md). The names are those of the PlantMeasurement
+#: fields that carry them. Vocabulary order; a controller's own input order is its file's.
+CONTROLLER_INPUTS: dict[str, ControllerInput] = {
+    "deflection_m": ControllerInput("z_def", "m", "suspension deflection z_s - z_us from static equilibrium"),
+    "sprung_accel_m_s2": ControllerInput("z_s_acc", "m/s^2", "chassis vertical acceleration z_s'', gravity removed"),
+}
 
 
 @dataclass(frozen=True)
@@ -92,11 +121,50 @@ def passive_loop(vehicle: VehicleParameters) -> StateSpace:
     return StateSpace(car.A, car.B[:, :1], car.C, car.D[:, :1])
 
 
-def controller_loop(vehicle: VehicleParameters, controller: StateSpace, c0_n_s_per_m: float) -> StateSpace:
-    """Closed loop of the car with ``u = u_hinf - c0 z_def'`` and ``u_hinf = K z_def``.
+def measured_rows(inputs: Sequence[str]) -> list[int]:
+    """Rows of the :func:`quarter_car` outputs that the controller inputs ``inputs`` measure.
+
+    Parameters
+    ----------
+    inputs : sequence of str
+        Controller input names, from :data:`CONTROLLER_INPUTS`, in the controller's input order.
+
+    Returns
+    -------
+    list of int
+        One row of ``OUTPUT_NAMES`` per input.
+
+    Raises
+    ------
+    ValueError
+        An unknown input name.
+    """
+    rows = []
+    for name in inputs:
+        if name not in CONTROLLER_INPUTS:
+            raise ValueError(f"unknown controller input {name!r} (known: {', '.join(CONTROLLER_INPUTS)})")
+        rows.append(OUTPUT_NAMES.index(CONTROLLER_INPUTS[name].car_output))
+    return rows
+
+
+def controller_loop(vehicle: VehicleParameters, controller: StateSpace, c0_n_s_per_m: float,
+                    inputs: Sequence[str] = ("deflection_m",)) -> StateSpace:
+    """Closed loop of the car with ``u = u_hinf - c0 z_def'`` and ``u_hinf = K y``.
 
     The ``-c0 z_def'`` part is exactly a damper c0, so the loop is the car with damping c0
-    and the H-infinity controller from the measured deflection (no noise) to u_hinf.
+    and the H-infinity controller from the measurements y (no noise) to u_hinf.
+
+    Parameters
+    ----------
+    vehicle : VehicleParameters
+        The nominal car.
+    controller : StateSpace
+        K, one input per entry of ``inputs``, output u_hinf [N].
+    c0_n_s_per_m : float
+        The passive damping c0 [N s/m].
+    inputs : sequence of str
+        The controller's inputs, in order (:data:`CONTROLLER_INPUTS`); the default is the
+        deflection alone (a version-1 controller file).
 
     Returns
     -------
@@ -104,11 +172,15 @@ def controller_loop(vehicle: VehicleParameters, controller: StateSpace, c0_n_s_p
         Input z_r, outputs ``[z_s, z_def, z_s'', z_us]``, state ``[x_p, x_k]``.
     """
     car = quarter_car(vehicle, c0_n_s_per_m)
-    return feedback_loop(car, controller, measured_row=1)
+    return feedback_loop(car, controller, measured_row=measured_rows(inputs))
 
 
 def feedback_loop(car: StateSpace, controller: StateSpace, measured_row: int | list[int] = 1) -> StateSpace:
     """Close ``u = K y`` on a car model with inputs ``[z_r, u]``.
+
+    A measured row may depend directly on u (z_s'' does, through ``1 / m_s``): with
+    ``y = C_y x_p + D_yr z_r + D_yu u`` the loop is solved for u,
+    ``u = (I - D_k D_yu)^-1 (C_k x_k + D_k C_y x_p + D_k D_yr z_r)``.
 
     Parameters
     ----------
@@ -117,27 +189,47 @@ def feedback_loop(car: StateSpace, controller: StateSpace, measured_row: int | l
     controller : StateSpace
         Controller from the measured rows of the car output to the force u.
     measured_row : int or list of int
-        Rows of ``car.C`` that the controller measures (1 = z_def).
+        Rows of ``car.C`` that the controller measures, in its input order (1 = z_def,
+        2 = z_s''; :func:`measured_rows`).
 
     Returns
     -------
     StateSpace
         Input z_r, the car's outputs, state ``[x_p, x_k]``.
+
+    Raises
+    ------
+    ValueError
+        The shapes do not match, or ``I - D_k D_yu`` is singular (an algebraic loop with
+        no solution).
     """
     rows = [measured_row] if isinstance(measured_row, int) else list(measured_row)
     Cy, Dy = car.C[rows], car.D[rows]
-    if np.any(Dy[:, 1] != 0.0):
-        raise ValueError("the measured signal must not depend directly on u (algebraic loop)")
     Ak, Bk, Ck, Dk = controller.A, controller.B, controller.C, controller.D
+    if Bk.shape[1] != len(rows) or Dk.shape[1] != len(rows):
+        raise ValueError(f"the controller has {Dk.shape[1]} inputs, {len(rows)} measured rows given")
     b_r, b_u = car.B[:, :1], car.B[:, 1:]
     d_r, d_u = car.D[:, :1], car.D[:, 1:]
-    A = np.block([
-        [car.A + b_u @ Dk @ Cy, b_u @ Ck],
-        [Bk @ Cy, Ak],
-    ])
-    B = np.vstack([b_r + b_u @ Dk @ Dy[:, :1], Bk @ Dy[:, :1]])
-    C = np.hstack([car.C + d_u @ Dk @ Cy, d_u @ Ck])
-    D = d_r + d_u @ Dk @ Dy[:, :1]
+    dy_r, dy_u = Dy[:, :1], Dy[:, 1:]
+    n_p, n_k = car.A.shape[0], Ak.shape[0]
+    # u = Ux [x_p; x_k] + Ur z_r, then y = Yx [x_p; x_k] + Yr z_r.
+    Ux = np.hstack([Dk @ Cy, Ck])
+    Ur = Dk @ dy_r
+    loop_gain = Dk @ dy_u
+    if np.any(loop_gain != 0.0):
+        direct = np.eye(loop_gain.shape[0]) - loop_gain
+        singular_values = np.linalg.svd(direct, compute_uv=False)
+        if not singular_values.min() > 1e-12 * max(1.0, singular_values.max()):
+            raise ValueError("algebraic loop: I - D_k D_yu is singular (the controller's direct feedthrough "
+                             "cancels the measured signal's dependence on u)")
+        Ux, Ur = np.linalg.solve(direct, Ux), np.linalg.solve(direct, Ur)
+    Yx = np.hstack([Cy, np.zeros((len(rows), n_k))]) + dy_u @ Ux
+    Yr = dy_r + dy_u @ Ur
+    A = np.block([[car.A, np.zeros((n_p, n_k))], [np.zeros((n_k, n_p)), Ak]])
+    A = A + np.vstack([b_u @ Ux, Bk @ Yx])
+    B = np.vstack([b_r + b_u @ Ur, Bk @ Yr])
+    C = np.hstack([car.C, np.zeros((car.C.shape[0], n_k))]) + d_u @ Ux
+    D = d_r + d_u @ Ur
     return StateSpace(A, B, C, D)
 
 

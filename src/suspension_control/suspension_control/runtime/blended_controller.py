@@ -6,13 +6,14 @@ With the vertex weights alpha (sum 1, from the polytope formula) the controller 
     u_hinf[k]  = C_d(alpha) x[k] + D_d(alpha) y[k]
     S(alpha)   = sum_i alpha_i [A_di B_di; C_di D_di]
 
-with y = measured deflection z_def [m] and u_hinf [N]. An LTI controller is the
-one-vertex case (alpha = [1]).
+with y the measurements named by the file's ``inputs``, in that order (the deflection
+z_def [m] alone for a version-1 file; e.g. ``[z_def, z_s'']`` [m, m/s^2]) and u_hinf [N].
+An LTI controller is the one-vertex case (alpha = [1]).
 
 The blend is never formed as a matrix: S(alpha) [x; y] = sum_i alpha_i (S_i [x; y]),
 computed by a function generated at load time with the vertex coefficients as constants
 (:func:`compile_blend`, about 8 us per update in the 1 kHz loop for two 6th-order
-vertices).
+vertices with one input).
 
 Saturation: when the force applied differs from the force the controller asked for,
 the state update is corrected by the output mismatch, ``x[k+1] += g (u_applied - u_hinf)``,
@@ -24,11 +25,19 @@ so that the state follows the force actually applied instead of winding up (thre
     force, but the state then runs on the dynamics A - B C / D, whose eigenvalues are the
     controller's zeros: only for a minimum-phase controller with D != 0
     (:func:`conditioning_check`). The H-infinity controllers of this project are
-    non-minimum phase, so they do not qualify.
+    non-minimum phase, so they do not qualify. With several inputs the realizable
+    measurement is not unique; the one used changes the deflection only (the other
+    inputs as measured): g = B_def / D_def, the deflection columns, and the zeros are
+    those of the channel z_def -> u_hinf. Not the acceleration channel: its D_d entry is
+    only the Tustin image ``C (I - A T/2)^-1 B T/2`` of a strictly proper path, so B / D
+    there would be a large, badly conditioned gain. Not applicable without a
+    ``deflection_m`` input.
 ``observer``
     The observer form of anti-windup (Astrom and Wittenmark): g = L, the steady-state
     Kalman gain of the controller's own (A, C), every state equally uncertain
-    (Q = tr(B B^T) / n I) and a trusted output (R = 0.01 D^2). A Kalman gain is
+    (Q = tr(B B^T) / n I) and a trusted output (R = 0.01 D D^T): the sizes that unit
+    noise on every input (in its SI unit) would give; for one input R = 0.01 D^2. It
+    needs only (A, C), whatever the inputs. A Kalman gain is
     stabilizing: A - L C is Schur at every vertex, and the blend L(alpha) = sum alpha_i L_i
     is checked on a grid of alpha at load. With a constant clipped force the remaining
     mismatch between requested and applied force is the uncorrected one divided by
@@ -53,8 +62,15 @@ import numpy as np
 ANTI_WINDUP_MODES = ("auto", "conditioned", "observer", "none")
 
 
+def controller_inputs(vertex_set: object) -> tuple[str, ...]:
+    """The input names of a vertex set (``("deflection_m",)`` for an object without ``inputs``)."""
+    return tuple(getattr(vertex_set, "inputs", ("deflection_m",)))
+
+
 def conditioning_check(vertex_set: object) -> str:
     """Whether the conditioned (Hanus) update is applicable to a vertex set.
+
+    It works on the deflection channel (see the module docstring).
 
     Parameters
     ----------
@@ -66,20 +82,24 @@ def conditioning_check(vertex_set: object) -> str:
     str
         ``""`` when applicable, else the reason it is not.
     """
+    inputs = controller_inputs(vertex_set)
+    if "deflection_m" not in inputs:
+        return f"the controller has no deflection_m input (inputs: {', '.join(inputs)})"
+    column = inputs.index("deflection_m")
     signs = set()
     for index, vertex in enumerate(vertex_set.vertices):
         d = vertex.discrete
-        d_value = float(np.asarray(d.D, dtype=float).reshape(-1)[0])
+        d_value = float(np.asarray(d.D, dtype=float).reshape(-1)[column])
         # Relative to the largest output the state alone can produce per unit of state.
         scale = max(1e-300, float(np.abs(np.asarray(d.C, dtype=float)).max(initial=0.0)))
         if not math.isfinite(d_value) or abs(d_value) <= 1e-9 * scale:
             return f"vertex {index}: D_d is (nearly) zero, the controller is strictly proper"
         signs.add(d_value > 0.0)
         a = np.asarray(d.A, dtype=float)
-        b = np.asarray(d.B, dtype=float).reshape(-1, 1)
-        c = np.asarray(d.C, dtype=float).reshape(1, -1)
         if a.size == 0:
             continue
+        b = np.asarray(d.B, dtype=float).reshape(a.shape[0], -1)[:, column:column + 1]
+        c = np.asarray(d.C, dtype=float).reshape(1, -1)
         radius = float(np.max(np.abs(np.linalg.eigvals(a - b @ c / d_value))))
         if not radius < 1.0:
             return f"vertex {index}: conditioned dynamics A - B C / D unstable (spectral radius {radius:.4g})"
@@ -92,7 +112,8 @@ def observer_gains(vertex_set: object) -> tuple[np.ndarray | None, str]:
     """Observer anti-windup gains L_i, shape (n_vertices, n), and "" ; or (None, reason).
 
     L_i = A P C^T (C P C^T + R)^-1 with P from the discrete Riccati equation of (A_i, C_i),
-    Q = tr(B_i B_i^T) / n I and R = 0.01 D_i^2 (floored for D = 0). Checked: the DC
+    Q = tr(B_i B_i^T) / n I and R = 0.01 D_i D_i^T (floored for D = 0), any number of
+    inputs. Checked: the DC
     mismatch factor 1 + C (I - A)^-1 L > 1 at every vertex, and A(alpha) - L(alpha) C(alpha)
     Schur on 21 points of every edge of alpha.
     """
@@ -102,14 +123,14 @@ def observer_gains(vertex_set: object) -> tuple[np.ndarray | None, str]:
     for index, vertex in enumerate(vertex_set.vertices):
         d = vertex.discrete
         a = np.asarray(d.A, dtype=float)
-        b = np.asarray(d.B, dtype=float).reshape(-1, 1)
-        c = np.asarray(d.C, dtype=float).reshape(1, -1)
-        dd = float(np.asarray(d.D, dtype=float).reshape(-1)[0])
-        n = a.shape[0]
+        n = a.shape[0] if a.size else 0
         if n == 0:
             return None, "static controller: no state to correct"
+        b = np.asarray(d.B, dtype=float).reshape(n, -1)
+        c = np.asarray(d.C, dtype=float).reshape(1, -1)
+        dd = np.asarray(d.D, dtype=float).reshape(-1)
         q = max(float(np.sum(b * b)) / n, 1e-300) * np.eye(n)
-        r = np.array([[max(0.01 * dd * dd, 1e-12 * float((c @ b)[0, 0]) ** 2, 1e-300)]])
+        r = np.array([[max(0.01 * float(dd @ dd), 1e-12 * float(np.sum((c @ b) ** 2)), 1e-300)]])
         try:
             p = scipy.linalg.solve_discrete_are(a.T, c.T, q, r)
             gain = a @ p @ c.T @ np.linalg.inv(c @ p @ c.T + r)
@@ -166,43 +187,62 @@ def choose_anti_windup(vertex_set: object, mode: str) -> tuple[str, np.ndarray |
     return "observer", gains, note
 
 
+def _unpack(names: Sequence[str], source: str) -> str:
+    """The line unpacking ``source`` into ``names`` (a one-element tuple needs its comma)."""
+    return "    " + ", ".join(names) + (", = " if len(names) == 1 else " = ") + source
+
+
 def compile_blend(blocks: Sequence[np.ndarray]) -> Callable:
     """A Python function computing ``sum_i alpha_i [A_i B_i; C_i D_i] [x; y]``.
 
     The coefficients are written into the function's code as float literals (exact: the
     ``repr`` of a float round-trips), so one call is a few hundred float operations with
-    no indexing, no loops and no numpy dispatch. Measured in a 1 kHz sleeping loop, where
+    no indexing, no loops and no numpy dispatch. Zero coefficients are left out, and a
+    state row equal at every vertex is computed once (the weights sum to 1), as in an
+    output-blended file (docs/design.md "LPV controller"), where only C and D differ. Measured in a 1 kHz sleeping loop, where
     caches are cold at every update: about 8 us for two 6th-order vertices, against about
     35 us for the same with two numpy products (and 20 us with Python lists).
 
     Parameters
     ----------
     blocks : sequence of numpy.ndarray
-        ``[[A_i, B_i], [C_i, D_i]]`` per vertex, each (n+1) x (n+1).
+        ``[[A_i, B_i], [C_i, D_i]]`` per vertex, each (n+1) x (n+m) for n states and m
+        inputs (m = the number of columns minus n).
 
     Returns
     -------
     callable
         ``blend(x, y, alpha) -> (x_next, u, u_state)`` with ``x`` a sequence of n floats,
-        ``alpha`` a sequence of one weight per vertex; ``x_next`` is a new list, ``u`` the
-        output and ``u_state = C(alpha) x`` its part from the state.
+        ``y`` a float for one input and a sequence of m floats otherwise, ``alpha`` a
+        sequence of one weight per vertex; ``x_next`` is a new list, ``u`` the output and
+        ``u_state = C(alpha) x`` its part from the state.
     """
-    size = blocks[0].shape[0]
-    n = size - 1
-    names = [f"x{j}" for j in range(n)] + ["y"]
+    n = blocks[0].shape[0] - 1
+    m = blocks[0].shape[1] - n
+    inputs = ["y"] if m == 1 else [f"y{j}" for j in range(m)]
+    names = [f"x{j}" for j in range(n)] + inputs
     lines = ["def blend(x, y, alpha):"]
     if n:
-        lines.append("    " + ", ".join(names[:n]) + (", = x" if n == 1 else " = x"))
-    lines.append("    " + ", ".join(f"a{v}" for v in range(len(blocks))) + (", = alpha" if len(blocks) == 1 else " = alpha"))
-    for i in range(size):
-        terms = []
-        for v, block in enumerate(blocks):
-            columns = range(size) if i < n else range(n)  # output row: the state part C x first
-            products = " + ".join(f"{float(block[i, j])!r} * {names[j]}" for j in columns) or "0.0"
-            terms.append(f"a{v} * ({products})")
-        lines.append(f"    o{i} = " + " + ".join(terms))
-    direct = " + ".join(f"a{v} * {float(block[n, n])!r}" for v, block in enumerate(blocks))
-    lines.append(f"    return [" + ", ".join(f"o{i}" for i in range(n)) + f"], o{n} + ({direct}) * y, o{n}")
+        lines.append(_unpack(names[:n], "x"))
+    if m > 1:
+        lines.append(_unpack(inputs, "y"))
+    lines.append(_unpack([f"a{v}" for v in range(len(blocks))], "alpha"))
+    for i in range(n + 1):
+        columns = range(n + m) if i < n else range(n)  # output row: the state part C x first
+
+        def products(block: np.ndarray) -> str:
+            # Zero coefficients are left out (an output-blended file's A is block-diagonal).
+            return " + ".join(f"{float(block[i, j])!r} * {names[j]}" for j in columns if block[i, j] != 0.0) or "0.0"
+
+        if i < n and all(np.array_equal(block[i], blocks[0][i]) for block in blocks[1:]):
+            # A row shared by every vertex (the vertex weights sum to 1): computed once.
+            lines.append(f"    o{i} = {products(blocks[0])}")
+            continue
+        lines.append(f"    o{i} = " + " + ".join(f"a{v} * ({products(block)})" for v, block in enumerate(blocks)))
+    direct = " + ".join(
+        "(" + " + ".join(f"a{v} * {float(block[n, n + j])!r}" for v, block in enumerate(blocks)) + f") * {name}"
+        for j, name in enumerate(inputs))
+    lines.append(f"    return [" + ", ".join(f"o{i}" for i in range(n)) + f"], o{n} + {direct}, o{n}")
     namespace: dict = {}
     exec(compile("\n".join(lines), "<blended controller>", "exec"), namespace)  # noqa: S102 - floats only
     return namespace["blend"]
@@ -214,7 +254,7 @@ class BlendedController:
     Parameters
     ----------
     vertex_set : VertexControllerSet
-        The controllers; their discrete matrices are used (1 input, 1 output).
+        The controllers; their discrete matrices are used (the file's inputs, 1 output).
     anti_windup : str
         ``"conditioned"``, ``"observer"`` or ``"none"`` (see the module docstring); the
         caller resolves it with :func:`choose_anti_windup`.
@@ -223,6 +263,10 @@ class BlendedController:
     """
 
     def __init__(self, vertex_set: object, anti_windup: str = "none", observer_gain: np.ndarray | None = None) -> None:
+        inputs = controller_inputs(vertex_set)
+        m = len(inputs)
+        # The conditioned update works on the deflection channel (module docstring).
+        column = inputs.index("deflection_m") if "deflection_m" in inputs else None
         blocks = []
         b_rows = []
         d_values = []
@@ -236,20 +280,25 @@ class BlendedController:
                 order = n
             if n != order:
                 raise ValueError(f"vertex {index}: order {n} differs from vertex 0 ({order})")
-            b = np.asarray(d.B, dtype=float).reshape(n, 1)
+            b = np.asarray(d.B, dtype=float).reshape(n, m)
             c = np.asarray(d.C, dtype=float).reshape(1, n)
-            dd = np.asarray(d.D, dtype=float).reshape(1, 1)
+            dd = np.asarray(d.D, dtype=float).reshape(1, m)
             blocks.append(np.block([[a, b], [c, dd]]))
-            b_rows.append([float(v) for v in b[:, 0]])
-            d_values.append(float(dd[0, 0]))
+            if column is not None:
+                b_rows.append([float(v) for v in b[:, column]])
+                d_values.append(float(dd[0, column]))
         if order is None:
             raise ValueError("the vertex set has no vertices")
         if anti_windup not in ("conditioned", "observer", "none"):
             raise ValueError(f"anti_windup must be conditioned, observer or none, got {anti_windup!r}")
         if anti_windup == "observer" and observer_gain is None:
             raise ValueError("the observer anti-windup needs its gains (choose_anti_windup)")
+        if anti_windup == "conditioned" and column is None:
+            raise ValueError("the conditioned anti-windup needs a deflection_m input")
         self.order = order
         self.n_vertices = len(blocks)
+        #: The input names, in the order :meth:`output` takes the measurements.
+        self.inputs = inputs
         self.anti_windup = anti_windup
         self._blend = compile_blend(blocks)
         self._b_rows = b_rows
@@ -278,15 +327,16 @@ class BlendedController:
         self._x = [0.0] * self.order
         self._next = [0.0] * self.order
 
-    def output(self, alpha: Sequence[float], measurement: float) -> float:
+    def output(self, alpha: Sequence[float], measurement: float | Sequence[float]) -> float:
         """u_hinf[k] for x[k] and y[k]; prepares x[k+1] (applied by :meth:`commit`).
 
         Parameters
         ----------
         alpha : sequence of float
             Vertex weights, one per vertex, sum 1.
-        measurement : float
-            y[k] = measured deflection [m].
+        measurement : float or sequence of float
+            y[k], the measurements of :attr:`inputs` in that order: a float for one
+            input (e.g. the deflection [m]), a sequence otherwise.
 
         Returns
         -------
