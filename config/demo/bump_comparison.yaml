@@ -1,5 +1,6 @@
 # The main job (`make demo`): the reference scenario on the MuJoCo multi-body plant for
-# each strategy, in lockstep, each run recorded to MCAP, then all runs analysed.
+# each strategy (passive, LTI comfort, LTI road holding, LPV, Skyhook), in lockstep,
+# each run recorded to MCAP, then all runs analysed.
 # Paths are relative to the repository root. Command-line options of
 # `ros2 run suspension_control demo` override scenario, plant backend and pacing.
 demo:
@@ -36,6 +37,8 @@ demo:
       controller_params: config/controller/lti_roadholding.yaml
     - label: lpv
       controller_params: config/controller/lpv.yaml
+    - label: skyhook              # the comfort-tuned Skyhook (config/controllers/skyhook.yaml, shipped)
+      controller_params: config/controller/skyhook.yaml
   # Vertex-controller files the runs need: synthesized from these designs if missing.
   controller_files:
     config/controllers/lti_comfort.yaml: config/design/lti_comfort.yaml

@@ -1,11 +1,21 @@
 # H-infinity design file (docs/design.md). Run: synthesize config/design/lpv.yaml
 design:
   name: lpv
-  # Polytopic LPV design: rho1 in [0.1, 0.9] scheduled, rho2 = 1 - rho1 (2 vertices,
-  # common X, Y and gamma).
+  # LPV design scheduled on theta in [0, 1]: rho1 = 0.6 throughout, rho2 from 1.0 at
+  # theta = 0 (deflection control) to 0.1 at theta = 1 (comfort). Both ends are near the J_v
+  # optima of the 19 x 19 criterion grid (docs/design.md): J_v comfort of the theta = 1 end
+  # 5.1 % above the comfort optimum (0.2, 0.2), J_v road holding of the theta = 0 end 1.5 %
+  # above the road-holding optimum (0.75, 1.0). Not the method's polytope (rho1 in [0.1, 0.9],
+  # rho2 = 1 - rho1): its ends are 10.6 % and 13.1 % above those optima; and not the two
+  # optima themselves: no Lyapunov matrix common to their loops was found.
+  # Interpolated: each end is its own LTI design, the outputs are blended, and the blend is
+  # verified frozen on a 41-point grid and, with one Lyapunov matrix common to the vertex
+  # loops, for any rate of theta (docs/design.md, "LPV controller").
   scheduling:
-    parameters: {rho1: [0.1, 0.9]}
-    rho2: 1 - rho1
+    parameters: {theta: [0.0, 1.0]}
+    rho1: 0.6
+    rho2: {at_min: 1.0, at_max: 0.1}
+    method: interpolated
   vehicle_file: ../vehicle/renault_scenic.yaml
   weights:
     # Unit convention of the published weight values (method.md Sections 3 and 8): lengths
@@ -19,6 +29,15 @@ design:
     u_gain: 5.0e-2         # W_u
     road_gain: 7.0e-3      # z_r = W_zr w1
     noise_gain: 1.0e-4     # n = W_n w2
+  measurement:
+    # Chassis acceleration as a second measurement (through a leaky integrator: an absolute
+    # velocity above 0.2 Hz) and a 1 Hz washout on the deflection: the controller has no DC
+    # output, so the car keeps its whole static spring and carries a payload like the passive
+    # car (docs/design.md, "What the controller measures").
+    deflection_washout_hz: 1.0
+    chassis_acceleration: true
+    acceleration_cutoff_hz: 0.2
+    acceleration_noise_gain: 1.0e-3   # m/s, in the weights' length unit per second
   synthesis:
     # Re-solve with gamma <= (1 + r) gamma_opt for better-conditioned controllers
     # (slower controller poles, implementable at 1 kHz): docs/design.md quantifies it.

@@ -2,8 +2,8 @@
 design:
   name: lti_comfort
   # Comfort-optimal LTI design: argmin of J_v, v = {10, 10, 1, 1}, over the 19 x 19 grid
-  # (rho1, rho2) in [0.1, 1]^2 (criterion study: docs/design.md).
-  rho: {rho1: 0.15, rho2: 0.1}
+  # (rho1, rho2) in [0.1, 1]^2 with the measurements below (criterion study: docs/design.md).
+  rho: {rho1: 0.2, rho2: 0.2}
   vehicle_file: ../vehicle/renault_scenic.yaml
   weights:
     # Unit convention of the published weight values (method.md Sections 3 and 8): lengths
@@ -17,6 +17,15 @@ design:
     u_gain: 5.0e-2         # W_u
     road_gain: 7.0e-3      # z_r = W_zr w1
     noise_gain: 1.0e-4     # n = W_n w2
+  measurement:
+    # Chassis acceleration as a second measurement (through a leaky integrator: an absolute
+    # velocity above 0.2 Hz) and a 1 Hz washout on the deflection: the controller has no DC
+    # output, so the car keeps its whole static spring and carries a payload like the passive
+    # car (docs/design.md, "What the controller measures").
+    deflection_washout_hz: 1.0
+    chassis_acceleration: true
+    acceleration_cutoff_hz: 0.2
+    acceleration_noise_gain: 1.0e-3   # m/s, in the weights' length unit per second
   synthesis:
     # Re-solve with gamma <= (1 + r) gamma_opt for better-conditioned controllers
     # (slower controller poles, implementable at 1 kHz): docs/design.md quantifies it.

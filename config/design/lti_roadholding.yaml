@@ -2,7 +2,7 @@
 design:
   name: lti_roadholding
   # Road-holding-optimal LTI design: argmin of J_v, v = {1, 1, 10, 10}, same grid.
-  rho: {rho1: 0.8, rho2: 1.0}
+  rho: {rho1: 0.75, rho2: 1.0}
   vehicle_file: ../vehicle/renault_scenic.yaml
   weights:
     # Unit convention of the published weight values (method.md Sections 3 and 8): lengths
@@ -16,6 +16,15 @@ design:
     u_gain: 5.0e-2         # W_u
     road_gain: 7.0e-3      # z_r = W_zr w1
     noise_gain: 1.0e-4     # n = W_n w2
+  measurement:
+    # Chassis acceleration as a second measurement (through a leaky integrator: an absolute
+    # velocity above 0.2 Hz) and a 1 Hz washout on the deflection: the controller has no DC
+    # output, so the car keeps its whole static spring and carries a payload like the passive
+    # car (docs/design.md, "What the controller measures").
+    deflection_washout_hz: 1.0
+    chassis_acceleration: true
+    acceleration_cutoff_hz: 0.2
+    acceleration_noise_gain: 1.0e-3   # m/s, in the weights' length unit per second
   synthesis:
     # Re-solve with gamma <= (1 + r) gamma_opt for better-conditioned controllers
     # (slower controller poles, implementable at 1 kHz): docs/design.md quantifies it.

@@ -26,9 +26,10 @@ DEMO_FILE = REPO / "config" / "demo" / "bump_comparison.yaml"
 
 @pytest.fixture(scope="module")
 def bump_runs(tmp_path_factory: pytest.TempPathFactory) -> dict:
-    """The four strategies of the demo on the MuJoCo plant, plus a repeat of the LPV run."""
+    """The five strategies of the demo on the MuJoCo plant, plus a repeat of the LPV run."""
     demo = load_demo_config(DEMO_FILE)
     assert demo["backend"] == "mujoco" and demo["pacing"] == "lockstep"
+    assert [run["label"] for run in demo["runs"]] == ["passive", "lti_comfort", "lti_roadholding", "lpv", "skyhook"]
     out = tmp_path_factory.mktemp("closed_loop")
     specs = build_run_specs(demo, REPO, out)
     repeat = build_run_specs(demo, REPO, out / "repeat", only={"lpv"})[0]
@@ -66,6 +67,13 @@ def test_lpv_limits_deflection_and_keeps_comfort(bump_runs: dict) -> None:
     assert lpv.rms_accel_m_s2 < bump_runs["lti_roadholding"][1].rms_accel_m_s2
 
 
+def test_lpv_limits_the_step_like_road_holding_with_better_comfort(bump_runs: dict) -> None:
+    """Issue 10 acceptance on the -4 cm step: LPV peak |z_def| <= 1.1 x LTI road holding, RMS z_s'' below it."""
+    lpv, roadholding = bump_runs["lpv"][1], bump_runs["lti_roadholding"][1]
+    assert lpv.peak_abs_deflection_m <= 1.1 * roadholding.peak_abs_deflection_m
+    assert lpv.rms_accel_m_s2 < roadholding.rms_accel_m_s2
+
+
 def test_lpv_schedules_toward_deflection_control_at_the_step(bump_runs: dict) -> None:
     data = bump_runs["lpv"][0]
     rho = data.rho_on_measurement_time()
@@ -74,6 +82,12 @@ def test_lpv_schedules_toward_deflection_control_at_the_step(bump_runs: dict) ->
     after = rho[data.time_s > 9.0]
     assert np.nanmin(around) < np.nanmin(before) - 0.1   # rho falls when the bump hits
     assert np.nanmean(after) == pytest.approx(np.nanmean(before), abs=0.05)  # and comes back
+
+
+def test_comfort_tuned_skyhook_gives_lower_weighted_acceleration_than_passive(bump_runs: dict) -> None:
+    data, skyhook = bump_runs["skyhook"]
+    assert data.strategy == "skyhook"
+    assert skyhook.wk_rms_accel_m_s2 < bump_runs["passive"][1].wk_rms_accel_m_s2
 
 
 def test_two_lockstep_runs_give_identical_measurement_streams(bump_runs: dict) -> None:

@@ -21,6 +21,12 @@ REPO = Path(__file__).resolve().parents[2]
 EXAMPLE_LTI = REPO / "config" / "controllers" / "example_lti.yaml"
 
 
+#: The schedule these tests were written for (the test file's rho1 in [0.1, 0.9]), over
+#: config/controller/lpv.yaml's own (theta in [0, 1] with a lead).
+TEST_SCHEDULE = ("rho_min:=0.1", "rho_max:=0.9", "schedule_comfort_fraction:=0.3", "schedule_limit_fraction:=0.7",
+                 "schedule_lead_time_s:=0.0")
+
+
 def controller_argv(params_file: str, *overrides: str) -> list[str]:
     argv = ["ros2", "run", "suspension_control", "controller_node", "--ros-args", "--params-file",
             str(REPO / "config" / "controller" / params_file)]
@@ -186,7 +192,7 @@ def test_refuses_to_start_with_a_bad_controller_file(start_process, tmp_path: Pa
 
 def test_lockstep_faults_failsafe_and_recovery(start_process, stand_in, tmp_path: Path) -> None:
     lpv_file = write_test_lpv_file(tmp_path / "lpv.yaml")
-    proc = start_process(controller_argv("lpv.yaml", "mode:=lockstep", f"controller_file:={lpv_file}"))
+    proc = start_process(controller_argv("lpv.yaml", "mode:=lockstep", f"controller_file:={lpv_file}", *TEST_SCHEDULE))
     stand_in.wait_for_controller()
     k = 0
     for k in range(200):
@@ -217,7 +223,7 @@ def test_lockstep_faults_failsafe_and_recovery(start_process, stand_in, tmp_path
 def test_lockstep_diverged_state_is_flagged_and_reset(start_process, stand_in, tmp_path: Path) -> None:
     """A state output |C x| beyond divergence_force_factor x force_limit_n is a diverged state (1 x 50 N here)."""
     lpv_file = write_test_lpv_file(tmp_path / "lpv.yaml")
-    proc = start_process(controller_argv("lpv.yaml", "mode:=lockstep", f"controller_file:={lpv_file}",
+    proc = start_process(controller_argv("lpv.yaml", "mode:=lockstep", f"controller_file:={lpv_file}", *TEST_SCHEDULE,
                                          "force_limit_n:=50.0", "divergence_force_factor:=1.0",
                                          "anti_windup:=none"))  # conditioning would hold C x near the bound
     stand_in.wait_for_controller()
@@ -240,7 +246,7 @@ def test_lockstep_diverged_state_is_flagged_and_reset(start_process, stand_in, t
 
 def test_parameter_changes_refused_or_applied_bumplessly(start_process, stand_in, tmp_path: Path) -> None:
     lpv_file = write_test_lpv_file(tmp_path / "lpv.yaml")
-    start_process(controller_argv("lpv.yaml", "mode:=lockstep", f"controller_file:={lpv_file}"))
+    start_process(controller_argv("lpv.yaml", "mode:=lockstep", f"controller_file:={lpv_file}", *TEST_SCHEDULE))
     stand_in.wait_for_controller()
     forces = [stand_in.step(k, *sine(k)).force_n for k in range(200)]
     refused = {
@@ -278,7 +284,7 @@ def test_parameter_changes_refused_or_applied_bumplessly(start_process, stand_in
 
 def test_realtime_loop_stale_measurement_and_recovery(start_process, stand_in, tmp_path: Path) -> None:
     lpv_file = write_test_lpv_file(tmp_path / "lpv.yaml")
-    proc = start_process(controller_argv("lpv.yaml", "mode:=realtime", f"controller_file:={lpv_file}"))
+    proc = start_process(controller_argv("lpv.yaml", "mode:=realtime", f"controller_file:={lpv_file}", *TEST_SCHEDULE))
     stand_in.wait_for_controller()
 
     def feed(first: int, seconds: float) -> int:

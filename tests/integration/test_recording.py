@@ -345,7 +345,9 @@ def check_analysis(lockstep_run, tmp_path: Path) -> None:
     assert kpis.samples == 4001 and 1.0 < kpis.step_time_s <= 1.003
     assert 0.0 < kpis.peak_abs_deflection_m < 0.09 and kpis.wk_rms_accel_m_s2 > 0.0
     rho = result.runs[0].command_rho
-    assert rho.max() == pytest.approx(0.9) and rho.min() < 0.5                         # scheduled on the bump
+    import yaml
+    params = yaml.safe_load((REPO / "config/controller/lpv.yaml").read_text())["controller_node"]["ros__parameters"]
+    assert rho.max() == pytest.approx(params["rho_max"]) and rho.min() < 0.5 * params["rho_max"]  # scheduled on the bump
     assert (tmp_path / "analysis/report.md").exists() and (tmp_path / "analysis/time_series.png").exists()
 
 

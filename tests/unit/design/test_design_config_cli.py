@@ -15,19 +15,10 @@ REPO = Path(__file__).resolve().parents[3]
 VEHICLE = str(REPO / "config" / "vehicle" / "renault_scenic.yaml")
 
 
-def _design(tmp_path: Path, name: str, edit) -> Path:
-    doc = yaml.safe_load((REPO / "config" / "design" / f"{name}.yaml").read_text())
-    doc["design"]["vehicle_file"] = VEHICLE
-    edit(doc["design"])
-    path = tmp_path / "design.yaml"
-    path.write_text(yaml.safe_dump(doc))
-    return path
-
-
 @pytest.mark.parametrize("name, edit, field", [
-    ("lpv", lambda d: d["scheduling"]["parameters"].update(rho1=[0.9, 0.1]), "design.scheduling.parameters.rho1"),
-    ("lpv", lambda d: d["scheduling"]["parameters"].update(rho1=[0.1, 1.2]), "design.scheduling.parameters.rho1"),
-    ("lpv", lambda d: d["scheduling"].update(rho2="2 * rho1"), "design.scheduling.rho2"),
+    ("lpv_polytopic", lambda d: d["scheduling"]["parameters"].update(rho1=[0.9, 0.1]), "design.scheduling.parameters.rho1"),
+    ("lpv_polytopic", lambda d: d["scheduling"]["parameters"].update(rho1=[0.1, 1.2]), "design.scheduling.parameters.rho1"),
+    ("lpv_polytopic", lambda d: d["scheduling"].update(rho2="2 * rho1"), "design.scheduling.rho2"),
     ("lti_comfort", lambda d: d["rho"].update(rho1=0.0), "design.rho.rho1"),
     ("lti_comfort", lambda d: d["weights"].update(zdef_cutoff_hz=0.0), "design.weights.zdef_cutoff_hz"),
     ("lti_comfort", lambda d: d["weights"].update(noise_gain=0.0), "design.weights.noise_gain"),
@@ -37,8 +28,8 @@ def _design(tmp_path: Path, name: str, edit) -> Path:
     ("lti_comfort", lambda d: d["discretization"].update(method="euler"), "design.discretization.method"),
     ("lti_comfort", lambda d: d.update(scheduling={"parameters": {"rho1": [0.1, 0.9]}}), "design.rho"),
 ])
-def test_bad_design_names_the_field(tmp_path: Path, name, edit, field) -> None:
-    path = _design(tmp_path, name, edit)
+def test_bad_design_names_the_field(tmp_path: Path, name, edit, field, edited_design) -> None:
+    path = edited_design(tmp_path, name, edit)
     with pytest.raises(ConfigError) as err:
         load_design(path)
     assert err.value.field == field and str(path) in str(err.value)
@@ -46,8 +37,14 @@ def test_bad_design_names_the_field(tmp_path: Path, name, edit, field) -> None:
 
 def test_shipped_designs_load() -> None:
     lpv = load_design(REPO / "config" / "design" / "lpv.yaml")
-    assert lpv.parameters == {"rho1": (0.1, 0.9)} and lpv.rho_at({"rho1": 0.3}) == pytest.approx((0.3, 0.7))
+    assert lpv.parameters == {"theta": (0.0, 1.0)} and lpv.lpv_method == "interpolated"
+    # The linear map is exact at its ends (the relaxed synthesis is sensitive to rounding).
+    assert lpv.rho_at({"theta": 0.0}) == (0.6, 1.0) and lpv.rho_at({"theta": 1.0}) == (0.6, 0.1)
+    assert lpv.sensors.chassis_acceleration and lpv.sensors.deflection_washout_hz == 1.0
     assert lpv.weights.units.force_unit == "kN" and lpv.output == REPO / "config" / "controllers" / "lpv.yaml"
+    polytopic = load_design(REPO / "config" / "design" / "lpv_polytopic.yaml")
+    assert polytopic.parameters == {"rho1": (0.1, 0.9)} and polytopic.rho_at({"rho1": 0.3}) == pytest.approx((0.3, 0.7))
+    assert polytopic.levels == "per_vertex" and polytopic.output is None
 
 
 @pytest.mark.slow

@@ -14,7 +14,7 @@ from suspension_control.design.hinf_norm import frequency_response
 REPO = Path(__file__).resolve().parents[3]
 
 
-@pytest.mark.parametrize("name", ["lti_comfort", "lti_roadholding", "lpv", "lpv_optima"])
+@pytest.mark.parametrize("name", ["lti_comfort", "lti_roadholding", "lpv"])
 def test_shipped_file_is_regenerated(tmp_path: Path, name: str, capsys) -> None:
     out = tmp_path / f"{name}.yaml"
     assert synthesize_main([str(REPO / "config" / "design" / f"{name}.yaml"), "--output", str(out)]) == 0
@@ -30,8 +30,8 @@ def test_shipped_file_is_regenerated(tmp_path: Path, name: str, capsys) -> None:
         ga = frequency_response(a.continuous.as_state_space(), w)
         gb = frequency_response(b.continuous.as_state_space(), w)
         assert np.max(np.abs(ga - gb)) <= 1e-2 * np.max(np.abs(ga))
-        ta = controller_terms(vehicle, a.continuous.as_state_space(), shipped.c0_n_s_per_m)
-        tb = controller_terms(vehicle, b.continuous.as_state_space(), fresh.c0_n_s_per_m)
+        ta = controller_terms(vehicle, a.continuous.as_state_space(), shipped.c0_n_s_per_m, shipped.inputs)
+        tb = controller_terms(vehicle, b.continuous.as_state_space(), fresh.c0_n_s_per_m, fresh.inputs)
         assert tb == pytest.approx(ta, rel=1e-3)
 
 

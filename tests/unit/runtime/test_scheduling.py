@@ -73,3 +73,19 @@ def test_scheduler_agrees_with_the_pure_schedule() -> None:
     for i in range(-200, 201):
         deflection = 0.1 * i / 200
         assert scheduler.update(deflection) == pytest.approx(rho_from_deflection(deflection, SETTINGS), abs=1e-12)
+
+
+def test_lead_reads_the_deflection_expected_ahead() -> None:
+    """With lead_time_s the schedule reads z_def + lead z_def': a fast rise leaves comfort earlier."""
+    from suspension_control.runtime.scheduling import DeflectionScheduler, ScheduleSettings, rho_from_deflection
+
+    settings = ScheduleSettings(rho_min=0.0, rho_max=1.0, comfort_fraction=0.65, limit_fraction=0.75, lead_time_s=0.03)
+    still = ScheduleSettings(rho_min=0.0, rho_max=1.0, comfort_fraction=0.65, limit_fraction=0.75)
+    # 20 mm of rebound (0.4 of the 50 mm bound) rising at 1 m/s: 50 mm expected 30 ms ahead.
+    assert rho_from_deflection(0.02, still, 1.0) == 1.0
+    assert rho_from_deflection(0.02, settings, 1.0) == 0.0
+    assert rho_from_deflection(0.02, settings, 0.0) == 1.0          # at rest: the deflection alone
+    assert rho_from_deflection(-0.02, settings, -1.0) == pytest.approx(1.0)  # compression: 50 mm of 90 mm
+    scheduler = DeflectionScheduler(settings, 1e-3)
+    for z, rate in ((0.0, 0.0), (0.01, 0.5), (0.02, 1.0), (0.03, 0.2)):
+        assert scheduler.update(z, rate) == pytest.approx(rho_from_deflection(z, settings, rate))

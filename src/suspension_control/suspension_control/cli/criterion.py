@@ -131,7 +131,7 @@ def main(args: Sequence[str] | None = None) -> int:
     from suspension_control.design.models import controller_loop, passive_loop
     from suspension_control.design.skyhook import save_skyhook_parameters, skyhook_loop, skyhook_point
     from suspension_control.design.study import lti_grid
-    from suspension_control.design.weights import generalized_plant
+    from suspension_control.design.weights import generalized_plant, implemented_controller
 
     try:
         spec = load_design(opts.design)
@@ -153,11 +153,13 @@ def main(args: Sequence[str] | None = None) -> int:
     vehicle = spec.vehicle
     grid = np.linspace(opts.range[0], opts.range[1], opts.points)
     v_sets = {"comfort": V_COMFORT, "roadholding": V_ROADHOLDING}
+    sensors = spec.sensors
     study = lti_grid(vehicle, weights, grid, grid, gamma_relaxation=relax, workers=opts.workers,
-                     progress=not opts.quiet)
+                     progress=not opts.quiet, sensors=sensors)
     write_grid_csv(out / "lti_grid.csv", study, v_sets)
     units = f"{weights.units.length_unit}:{weights.units.force_unit}"
     optima = {"units": units, "gamma_relaxation": relax, "grid_points": int(opts.points) ** 2,
+              "measurement": sensors.to_dict(),
               "failed_points": study.errors, "elapsed_s": study.elapsed_s,
               "passive_terms": {n: float(t) for n, t in zip(TERM_NAMES, study.passive)}}
     for name, v in v_sets.items():
@@ -167,14 +169,15 @@ def main(args: Sequence[str] | None = None) -> int:
     loops = {"passive": passive_loop(vehicle)}
     for name in v_sets:
         o = optima[f"lti_{name}"]
-        result = synthesize_lti(generalized_plant(vehicle, weights, o["rho1"], o["rho2"]), gamma_relaxation=relax)
+        result = synthesize_lti(generalized_plant(vehicle, weights, o["rho1"], o["rho2"], sensors=sensors),
+                                gamma_relaxation=relax)
         loops[f"LTI {name} ({o['rho1']:.2f}, {o['rho2']:.2f})"] = controller_loop(
-            vehicle, result.controllers[0], vehicle.damping_n_s_m)
+            vehicle, implemented_controller(result.controllers[0], sensors), vehicle.damping_n_s_m, sensors.inputs)
     if lpv is not None:
         low, high = lpv.bounds[0] if lpv.n_params else (0.0, 0.0)
         for rho in np.linspace(low, high, 3):
             k = lpv.blended([rho], form="continuous").as_state_space()
-            loops[f"LPV frozen rho1={rho:.2f}"] = controller_loop(vehicle, k, lpv.c0_n_s_per_m)
+            loops[f"LPV frozen rho1={rho:.2f}"] = controller_loop(vehicle, k, lpv.c0_n_s_per_m, lpv.inputs)
     if opts.skyhook:
         alphas = np.linspace(0.0, 1.0, opts.points)
         c_values = np.linspace(opts.skyhook_c_range[0], opts.skyhook_c_range[1], opts.points)

@@ -34,6 +34,7 @@ def main(args: Sequence[str] | None = None) -> int:
     from suspension_control.design.criterion import TERM_NAMES, controller_terms, passive_terms
     from suspension_control.design.design_config import load_design, synthesize_design
     from suspension_control.design.lmi import IllPosedProblemError, SynthesisError
+    from suspension_control.design.static_load import payload_response_m, static_stiffness_n_m
 
     try:
         spec = load_design(opts.design)
@@ -46,6 +47,9 @@ def main(args: Sequence[str] | None = None) -> int:
         return 2
     try:
         controllers, result = synthesize_design(spec)
+    except ConfigError as exc:  # e.g. an interpolated LPV design that fails its verification
+        print(f"synthesize: {exc}; nothing written", file=sys.stderr)
+        return 2
     except IllPosedProblemError as exc:
         print(f"synthesize: {opts.design}: ill-posed design, nothing written: {exc}", file=sys.stderr)
         return 2
@@ -69,9 +73,23 @@ def main(args: Sequence[str] | None = None) -> int:
     print("    " + "  ".join(f"{n:>14s}" for n in ("vertex", *TERM_NAMES)))
     print("    " + "  ".join(f"{s:>14s}" for s in ("passive", *(f"{t:.5g}" for t in passive))))
     for vertex, rho in zip(controllers.vertices, controllers.metadata["vertex_rho"]):
-        terms = controller_terms(spec.vehicle, vertex.continuous.as_state_space(), controllers.c0_n_s_per_m)
+        terms = controller_terms(spec.vehicle, vertex.continuous.as_state_space(), controllers.c0_n_s_per_m,
+                                 controllers.inputs)
         label = f"rho=({rho[0]:.2f},{rho[1]:.2f})"
         print("    " + "  ".join(f"{s:>14s}" for s in (label, *(f"{t:.5g} ({t / p:.3f})" for t, p in zip(terms, passive)))))
+    check = controllers.metadata.get("verification")
+    if check:
+        print(f"  interpolated LPV verified: stable frozen at {check['frozen_grid_points']} points (slowest pole "
+              f"{check['frozen_max_real_eig']:.3g} 1/s), common Lyapunov matrix (margin "
+              f"{check['common_lyapunov_margin']:.3g}): any rate of rho")
+    print(f"  inputs: {', '.join(controllers.inputs)}; static stiffness with the spring: "
+          f"{min(static_stiffness_n_m(spec.vehicle, v.continuous.as_state_space(), controllers.c0_n_s_per_m, controllers.inputs) for v in controllers.vertices):.4g} N/m (k = {spec.vehicle.spring_stiffness_n_m:g})")
+    passive_sag = payload_response_m(spec.vehicle, None, spec.vehicle.damping_n_s_m)
+    sags = [payload_response_m(spec.vehicle, v.continuous.as_state_space(), controllers.c0_n_s_per_m,
+                               controllers.inputs) for v in controllers.vertices]
+    print("  100 kg payload ramped in over 2 s (linear car): peak / final z_def "
+          + ", ".join(f"{1e3 * low:.1f} / {1e3 * final:.1f} mm" for low, final in sags)
+          + f" (passive {1e3 * passive_sag[0]:.1f} / {1e3 * passive_sag[1]:.1f} mm)")
     print(f"  written {output} ({controllers.design_hash[:19]}...)")
     return 0
 

@@ -202,6 +202,7 @@ def grid_study(point_function: Callable, args: tuple, names: tuple[str, str], va
                      passive=np.asarray(passive, dtype=float), elapsed_s=time.perf_counter() - start)
 
 
-def controller_terms(vehicle: VehicleParameters, controller: StateSpace, c0_n_s_per_m: float) -> np.ndarray:
-    """I terms of the car with ``u = K z_def - c0 z_def'``."""
-    return criterion_terms(controller_loop(vehicle, controller, c0_n_s_per_m))
+def controller_terms(vehicle: VehicleParameters, controller: StateSpace, c0_n_s_per_m: float,
+                     inputs: Sequence[str] = ("deflection_m",)) -> np.ndarray:
+    """I terms of the car with ``u = K y - c0 z_def'`` (y: the measurements ``inputs``)."""
+    return criterion_terms(controller_loop(vehicle, controller, c0_n_s_per_m, inputs))

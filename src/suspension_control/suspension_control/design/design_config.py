@@ -22,15 +22,20 @@ from quarter_car_sim.vehicle import ConfigError, VehicleParameters, load_vehicle
 
 from .controller_file import (ControllerVertex, StateSpaceMatrices, VertexControllerSet, design_hash)
 from .discretize import METHODS, discretize
-from .lmi import SynthesisResult, synthesize_polytopic
+from .lmi import LEVELS, SynthesisError, SynthesisResult, synthesize_polytopic
 from .polytope import vertex_coordinates
-from .weights import WeightParameters, generalized_plant
+from .interpolated import output_blend_vertices, require_stable_ends, verify_interpolated
+from .weights import SensorModel, WeightParameters, generalized_plant, implemented_controller
 
 RHO_NAMES: tuple[str, str] = ("rho1", "rho2")
 #: The only dependent-rho expression supported besides a fixed number and a linear map.
 COMPLEMENT = "1 - rho1"
 #: Keys of a rho given as linear in the (single) scheduling parameter.
 LINEAR_KEYS: tuple[str, str] = ("at_min", "at_max")
+#: How an LPV design builds its vertex controllers: one polytopic LMI with common X, Y
+#: (``polytopic``), or an LTI design per vertex, blended by outputs and verified
+#: (``interpolated``, :mod:`.interpolated`).
+LPV_METHODS: tuple[str, ...] = ("polytopic", "interpolated")
 
 
 @dataclass(frozen=True)
@@ -72,6 +77,9 @@ class DesignSpec:
     source: str = "<mapping>"
     c0_n_s_per_m: float = field(default=float("nan"))
     linear: dict = field(default_factory=dict)
+    sensors: SensorModel = field(default_factory=SensorModel)
+    lpv_method: str = "polytopic"
+    levels: str = "common"
 
     def rho_at(self, point: Mapping[str, float]) -> tuple[float, float]:
         """(rho1, rho2) at a scheduling point ``{name: value}``."""
@@ -79,7 +87,9 @@ class DesignSpec:
         for name, (at_min, at_max) in self.linear.items():
             (parameter, (low, high)), = self.parameters.items()
             s = (float(point[parameter]) - low) / (high - low)
-            values[name] = at_min + s * (at_max - at_min)
+            # (1 - s) a + s b: exactly a and b at the bounds (a + s (b - a) is not, and the
+            # relaxed synthesis is sensitive enough for a rounding error to change the design).
+            values[name] = (1.0 - s) * at_min + s * at_max
         for name, rule in self.fixed.items():
             if rule != COMPLEMENT:
                 values[name] = float(rule)
@@ -97,6 +107,8 @@ class DesignSpec:
             (parameter,) = self.parameters
             meta["linear"] = {k: {"parameter": parameter, "at_min": float(a), "at_max": float(b)}
                               for k, (a, b) in self.linear.items()}
+        if self.lpv_method != "polytopic":
+            meta["method"] = self.lpv_method
         return meta
 
 
@@ -126,7 +138,8 @@ def load_design(path: str | Path) -> DesignSpec:
     if not isinstance(data, Mapping) or not isinstance(data.get("design"), Mapping):
         raise ConfigError(source, "design", "missing top-level 'design:' mapping")
     d = data["design"]
-    known = {"name", "vehicle_file", "rho", "scheduling", "weights", "synthesis", "discretization", "output"}
+    known = {"name", "vehicle_file", "rho", "scheduling", "weights", "measurement", "synthesis", "discretization",
+             "output"}
     unknown = sorted(set(d) - known)
     if unknown:
         raise ConfigError(source, f"design.{unknown[0]}", f"unknown field (known: {', '.join(sorted(known))})")
@@ -138,6 +151,8 @@ def load_design(path: str | Path) -> DesignSpec:
         raise ConfigError(source, "design.vehicle_file", "expected a path (relative to the design file)")
     vehicle = load_vehicle((path.parent / vehicle_file).resolve())
     weights = WeightParameters.from_mapping(d.get("weights", {}), source=source, prefix="design.weights")
+    sensors = SensorModel.from_mapping(d.get("measurement", {}) or {}, source=source, prefix="design.measurement")
+    lpv_method = "polytopic"
     parameters: dict[str, tuple[float, float]] = {}
     fixed: dict[str, Any] = {}
     linear: dict[str, tuple[float, float]] = {}
@@ -153,9 +168,14 @@ def load_design(path: str | Path) -> DesignSpec:
         sched = d["scheduling"]
         if not isinstance(sched, Mapping) or not isinstance(sched.get("parameters"), Mapping) or not sched["parameters"]:
             raise ConfigError(source, "design.scheduling.parameters", "expected a mapping {rho1: [min, max], ...}")
-        unknown = sorted(set(sched) - {"parameters", *RHO_NAMES})
+        unknown = sorted(set(sched) - {"parameters", "method", *RHO_NAMES})
         if unknown:
             raise ConfigError(source, f"design.scheduling.{unknown[0]}", "unknown field")
+        lpv_method = sched.get("method", "polytopic")
+        if lpv_method not in LPV_METHODS:
+            raise ConfigError(source, "design.scheduling.method",
+                              f"unknown method {lpv_method!r} (known: {', '.join(LPV_METHODS)})")
+
         sched_params = sched["parameters"]
         for key, bounds in sched_params.items():
             where = f"design.scheduling.parameters.{key}"
@@ -212,8 +232,11 @@ def load_design(path: str | Path) -> DesignSpec:
         raise ConfigError(source, "design.scheduling.parameters.rho1",
                           "with rho2 = 1 - rho1 the upper bound must be < 1 (rho2 must stay > 0)")
     synthesis = d.get("synthesis", {}) or {}
-    if not isinstance(synthesis, Mapping) or set(synthesis) - {"gamma_relaxation"}:
-        raise ConfigError(source, "design.synthesis", "expected a mapping {gamma_relaxation}")
+    if not isinstance(synthesis, Mapping) or set(synthesis) - {"gamma_relaxation", "levels"}:
+        raise ConfigError(source, "design.synthesis", "expected a mapping {gamma_relaxation, levels}")
+    levels = synthesis.get("levels", "common")
+    if levels not in LEVELS:
+        raise ConfigError(source, "design.synthesis.levels", f"unknown levels {levels!r} (known: {', '.join(LEVELS)})")
     relax = _number(synthesis, "gamma_relaxation", source, "design.synthesis.", 0.0)
     if not 0.0 <= relax <= 1.0:
         raise ConfigError(source, "design.synthesis.gamma_relaxation", f"expected 0 <= value <= 1, got {relax}")
@@ -232,37 +255,59 @@ def load_design(path: str | Path) -> DesignSpec:
     return DesignSpec(name=name, vehicle=vehicle, weights=weights, parameters=parameters, fixed=fixed,
                       gamma_relaxation=relax, sample_time_s=sample_time, discretization=method,
                       output=(path.parent / output).resolve() if output else None, source=source,
-                      c0_n_s_per_m=vehicle.damping_n_s_m, linear=linear)
+                      c0_n_s_per_m=vehicle.damping_n_s_m, linear=linear, sensors=sensors, lpv_method=lpv_method,
+                      levels=levels)
 
 
 def synthesize_design(spec: DesignSpec) -> tuple[VertexControllerSet, SynthesisResult]:
     """Run the synthesis of a design and package the verified controllers.
 
+    The stored controllers are the implemented ones (:func:`.weights.implemented_controller`):
+    from the physical measurements ``spec.sensors.inputs`` to u_hinf.
+
     Raises
     ------
     IllPosedProblemError, SynthesisError
-        From the synthesis (nothing is returned for a non-optimal or unverified result).
+        From the synthesis or the verification (nothing is returned for a non-optimal or
+        unverified result).
     """
     names = tuple(spec.parameters)
     bounds = np.array([spec.parameters[k] for k in names], dtype=float).reshape(-1, 2)
     corners = vertex_coordinates(bounds)
-    plants = []
-    for corner in corners:
-        rho1, rho2 = spec.rho_at(dict(zip(names, corner)))
-        plants.append(generalized_plant(spec.vehicle, spec.weights, rho1, rho2, spec.c0_n_s_per_m))
-    result = synthesize_polytopic(plants, gamma_relaxation=spec.gamma_relaxation)
+
+    def plant_at(point: Mapping[str, float]):
+        rho1, rho2 = spec.rho_at(point)
+        return generalized_plant(spec.vehicle, spec.weights, rho1, rho2, spec.c0_n_s_per_m, spec.sensors)
+
+    plants = [plant_at(dict(zip(names, corner))) for corner in corners]
+    check = None
+    if spec.lpv_method == "interpolated":
+        result, check = _synthesize_interpolated(spec, names, bounds, plants, plant_at)
+    else:
+        result = synthesize_polytopic(plants, gamma_relaxation=spec.gamma_relaxation, levels=spec.levels)
+    implemented = [implemented_controller(k, spec.sensors) for k in result.controllers]
+    _check_static_load(spec, implemented)
     vertices = tuple(
         ControllerVertex(coordinates=corner.copy(),
                          continuous=StateSpaceMatrices.from_state_space(k),
                          discrete=StateSpaceMatrices.from_state_space(
                              discretize(k, spec.sample_time_s, spec.discretization)))
-        for corner, k in zip(corners, result.controllers))
+        for corner, k in zip(corners, implemented))
+    synthesis: dict[str, Any] = {
+        "method": ("LMI (Scherer-Gahinet-Chilali), one LTI design per vertex, outputs blended"
+                   if spec.lpv_method == "interpolated" else
+                   "LMI (Scherer-Gahinet-Chilali), common X and Y over the vertices"),
+        "solver": "cvxpy + Clarabel", "gamma_relaxation": spec.gamma_relaxation}
+    if spec.levels != "common":
+        synthesis["levels"] = spec.levels
+        synthesis["vertex_gammas"] = result.conditioning.get("vertex_gammas")
+    if spec.sensors != SensorModel():  # only when used, so the hashes of the other designs are unchanged
+        synthesis["measurement"] = spec.sensors.to_dict()
     metadata = {
         "vehicle": spec.vehicle.to_dict(),
         "weights": spec.weights.to_dict(),
         "scheduling": spec.scheduling_metadata(),
-        "synthesis": {"method": "LMI (Scherer-Gahinet-Chilali), common X and Y over the vertices",
-                      "solver": "cvxpy + Clarabel", "gamma_relaxation": spec.gamma_relaxation},
+        "synthesis": synthesis,
         "unit_convention": {"length_unit": spec.weights.units.length_unit, "force_unit": spec.weights.units.force_unit,
                             "meaning": "units the weight values are written in; the matrices are SI"},
         "gamma_optimal": result.gamma_optimal,
@@ -271,10 +316,71 @@ def synthesize_design(spec: DesignSpec) -> tuple[VertexControllerSet, SynthesisR
         "vertex_rho": [list(spec.rho_at(dict(zip(names, c)))) for c in corners],
         "design_file": Path(spec.source).name,
     }
+    if check is not None:
+        metadata["verification"] = {
+            "frozen_grid_points": int(check.rho.size),
+            "frozen_max_real_eig": float(np.max(check.max_real_eig)),
+            "frozen_norms": {f"{r:.4g}": float(v) for r, v in zip(check.norm_rho, check.norms)},
+            "common_lyapunov_margin": check.lyapunov_margin,
+            "rate_of_rho": "any (one Lyapunov matrix for every vertex loop)",
+        }
     controllers = VertexControllerSet(
         name=spec.name, parameter_names=names, bounds=bounds, vertices=vertices,
         sample_time_s=spec.sample_time_s, discretization=spec.discretization, c0_n_s_per_m=spec.c0_n_s_per_m,
         gamma=result.gamma, design_hash=design_hash(metadata, spec.sample_time_s, spec.discretization,
-                                                    spec.c0_n_s_per_m),
-        metadata=metadata)
+                                                    spec.c0_n_s_per_m, spec.sensors.inputs),
+        metadata=metadata, inputs=spec.sensors.inputs)
     return controllers, result
+
+
+def _check_static_load(spec: DesignSpec, controllers: list) -> None:
+    """Refuse a design that cannot carry a payload (static stiffness below 0.8 k at a vertex).
+
+    The stiffness is affine in the vertex weights at DC, so the vertices bound every blend.
+    """
+    from .static_load import MIN_STATIC_STIFFNESS_FRACTION, static_stiffness_n_m
+
+    k = spec.vehicle.spring_stiffness_n_m
+    for i, controller in enumerate(controllers):
+        stiffness = static_stiffness_n_m(spec.vehicle, controller, spec.c0_n_s_per_m, spec.sensors.inputs)
+        if not stiffness >= MIN_STATIC_STIFFNESS_FRACTION * k:
+            raise ConfigError(spec.source, "design.measurement.deflection_washout_hz",
+                              f"vertex {i}: the controlled car keeps {stiffness:.4g} N/m of static stiffness, "
+                              f"below {MIN_STATIC_STIFFNESS_FRACTION:g} x k = {MIN_STATIC_STIFFNESS_FRACTION * k:.4g} "
+                              "N/m: it cannot carry a payload (a washout on the deflection, > 0, keeps the whole "
+                              "spring)")
+
+
+def _synthesize_interpolated(spec: DesignSpec, names, bounds, plants, plant_at):
+    """One LTI design per vertex, output-blended, verified (:mod:`.interpolated`)."""
+    from .lmi import synthesize_lti
+    from .models import controller_loop
+    from .polytope import polytope_weights
+
+    if len(names) != 1:
+        raise ConfigError(spec.source, "design.scheduling.parameters",
+                          "an interpolated design schedules exactly one parameter")
+    vertex_results = [synthesize_lti(p, gamma_relaxation=spec.gamma_relaxation) for p in plants]
+    try:
+        require_stable_ends([r.controllers[0] for r in vertex_results])
+    except SynthesisError as exc:
+        raise ConfigError(spec.source, "design.scheduling", f"interpolated design rejected: {exc}") from exc
+    vertices = output_blend_vertices([r.controllers[0] for r in vertex_results])
+    physical = [controller_loop(spec.vehicle, implemented_controller(v, spec.sensors), spec.c0_n_s_per_m,
+                                spec.sensors.inputs).A for v in vertices]
+    (name,) = names
+    low, high = float(bounds[0, 0]), float(bounds[0, 1])
+    try:
+        check = verify_interpolated(lambda r: plant_at({name: r}),
+                                    lambda r: polytope_weights(np.array([r]), bounds), vertices, physical, (low, high))
+    except SynthesisError as exc:
+        raise ConfigError(spec.source, "design.scheduling.method", f"interpolated design rejected: {exc}") from exc
+    result = SynthesisResult(
+        gamma=float(max(r.gamma for r in vertex_results)),
+        gamma_optimal=float(max(r.gamma_optimal for r in vertex_results)),
+        controllers=vertices, closed_loop_norms=[float(r.closed_loop_norms[0]) for r in vertex_results],
+        status="optimal", setup_time_s=sum(r.setup_time_s for r in vertex_results),
+        solve_time_s=sum(r.solve_time_s for r in vertex_results),
+        conditioning={"max_controller_pole_rad_s": max(r.conditioning["max_controller_pole_rad_s"]
+                                                       for r in vertex_results)})
+    return result, check

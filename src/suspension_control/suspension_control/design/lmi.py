@@ -189,7 +189,12 @@ class _LmiProblem:
         self.gamma_cap = cp.Parameter(nonneg=True)
         self.margin = cp.Parameter(nonneg=True)
         X, Y, g = self.X, self.Y, self.gamma
-        reduced, full = [], []
+        # Per-vertex performance levels (synthesize_polytopic(levels="per_vertex")): gamma_i
+        # at vertex i, the same X and Y.
+        self.levels = cp.Variable(n_vertices)
+        self.level_weights = cp.Parameter(n_vertices, nonneg=True)
+        self.level_caps = cp.Parameter(n_vertices, nonneg=True)
+        reduced, full, per_vertex = [], [], []
         for i in range(n_vertices):
             A, B1, C1, D11 = self.A[i], self.B1[i], self.C1[i], self.D11[i]
             Ah, Bh, Ch, Dh = self.Ah[i], self.Bh[i], self.Ch[i], self.Dh[i]
@@ -211,6 +216,14 @@ class _LmiProblem:
                 [m41, m42, m43, -g * np.eye(n_z)],
             ])
             full.append(0.5 * (big + big.T) << -self.margin * np.eye(2 * n + n_w + n_z))
+            gi = self.levels[i]
+            big_i = cp.bmat([
+                [m11, m21.T, m31.T, m41.T],
+                [m21, m22, m32.T, m42.T],
+                [m31, m32, -gi * np.eye(n_w), m43.T],
+                [m41, m42, m43, -gi * np.eye(n_z)],
+            ])
+            per_vertex.append(0.5 * (big_i + big_i.T) << -self.margin * np.eye(2 * n + n_w + n_z))
             # Ah appears only, and free, in the (2, 1) block, so (projection lemma) the full
             # LMI holds for some Ah iff its two principal sub-LMIs without row/column 2 and
             # without row/column 1 hold: the same minimal gamma with two cones of size
@@ -236,6 +249,10 @@ class _LmiProblem:
         relaxed_rest = [g <= self.gamma_cap, 0.5 * (coupling + coupling.T) >> self.coupling_margin * np.eye(2 * n),
                         cp.trace(X) + cp.trace(Y) <= self.trace_cap]
         self.relaxed = cp.Problem(cp.Maximize(self.coupling_margin), full + relaxed_rest)
+        # Per-vertex levels: minimize sum_i gamma_i / gamma_i,LTI, then the same max-margin re-solve.
+        self.minimize_levels = cp.Problem(cp.Minimize(self.level_weights @ self.levels), per_vertex + [coupling_ok])
+        self.relaxed_levels = cp.Problem(cp.Maximize(self.coupling_margin), per_vertex + [
+            self.levels <= self.level_caps, relaxed_rest[1], relaxed_rest[2]])
 
 
 _CACHE: dict[tuple, _LmiProblem] = {}
@@ -260,8 +277,13 @@ def synthesize_lti(plant: GeneralizedPlant, gamma_relaxation: float = 0.0,
     return synthesize_polytopic([plant], gamma_relaxation=gamma_relaxation, solver_options=solver_options)
 
 
+#: Performance levels of a polytopic design: one gamma for every vertex (the method's), or
+#: one per vertex, minimizing the sum of each over that vertex's own LTI optimum.
+LEVELS: tuple[str, ...] = ("common", "per_vertex")
+
+
 def synthesize_polytopic(plants: Sequence[GeneralizedPlant], gamma_relaxation: float = 0.0,
-                         solver_options: dict | None = None) -> SynthesisResult:
+                         solver_options: dict | None = None, levels: str = "common") -> SynthesisResult:
     """Polytopic H-infinity synthesis with common (X, Y) and gamma over the vertex plants.
 
     Parameters
@@ -275,6 +297,11 @@ def synthesize_polytopic(plants: Sequence[GeneralizedPlant], gamma_relaxation: f
         better-conditioned controllers; the returned ``gamma`` is then the relaxed bound.
     solver_options : dict, optional
         Extra keyword arguments for Clarabel.
+    levels : str
+        ``"common"``: one gamma for all vertices. ``"per_vertex"``: gamma_i per vertex,
+        minimizing ``sum_i gamma_i / gamma_i,LTI`` (each vertex's own minimal LTI gamma);
+        still one X and Y. The result's ``gamma`` is then the largest gamma_i and
+        ``conditioning["vertex_gammas"]`` lists them.
 
     Returns
     -------
@@ -298,12 +325,21 @@ def synthesize_polytopic(plants: Sequence[GeneralizedPlant], gamma_relaxation: f
         check_well_posed(p)
     if gamma_relaxation < 0.0 or not np.isfinite(gamma_relaxation):
         raise IllPosedProblemError(f"gamma_relaxation must be >= 0, got {gamma_relaxation}")
+    if levels not in LEVELS:
+        raise IllPosedProblemError(f"levels must be one of {', '.join(LEVELS)}, got {levels!r}")
+    references = None
+    if levels == "per_vertex":
+        references = [synthesize_polytopic([p], solver_options=solver_options).gamma for p in plants]
     failures = []
-    failures = []
-    for kind, length_scale, w_scale in NUMERICAL_SCALINGS:
+    scalings = NUMERICAL_SCALINGS
+    if p0.length_unit_m != 1.0:
+        # Weights written in mm or cm: states in that unit first (measured: in mm/daN every
+        # scaling in metres ends inaccurate or failed at most grid points, this one does not).
+        scalings = (("velocity", p0.length_unit_m, 100.0), *NUMERICAL_SCALINGS)
+    for kind, length_scale, w_scale in scalings:
         try:
             result = _solve_scaled(plants, _state_scaling(p0, kind, length_scale), w_scale, gamma_relaxation,
-                                   solver_options)
+                                   solver_options, references)
         except SynthesisError as exc:
             failures.append(f"scaling ({kind} states, unit {length_scale:g} m, w x{w_scale:g}): {exc}")
             continue
@@ -334,7 +370,8 @@ def _scale_plant(p: GeneralizedPlant, T: np.ndarray, sw: float) -> GeneralizedPl
                             D22=p.D22, length_unit_m=p.length_unit_m)
 
 
-def _solve_scaled(plants, T: np.ndarray, sw: float, gamma_relaxation: float, solver_options) -> SynthesisResult:
+def _solve_scaled(plants, T: np.ndarray, sw: float, gamma_relaxation: float, solver_options,
+                  references: Sequence[float] | None = None) -> SynthesisResult:
     scaled = [_scale_plant(p, T, sw) for p in plants]
     t0 = time.perf_counter()
     problem = _problem_for(scaled)
@@ -347,6 +384,9 @@ def _solve_scaled(plants, T: np.ndarray, sw: float, gamma_relaxation: float, sol
     setup, solve = 0.0, 0.0
     # Minimal gamma only: the reduced LMIs (same optimum, about half the solver time).
     first = problem.minimize_gamma if gamma_relaxation > 0.0 else problem.minimize_gamma_reduced
+    if references is not None:
+        problem.level_weights.value = 1.0 / (sw * np.asarray(references, dtype=float))
+        first = problem.minimize_levels
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # an inaccurate solve is reported by its status below
         try:
@@ -359,29 +399,43 @@ def _solve_scaled(plants, T: np.ndarray, sw: float, gamma_relaxation: float, sol
     status = first.status
     if status != cp.OPTIMAL:
         raise SynthesisError(f"LMI solver status {status!r} (not optimal)")
-    gamma_opt = float(problem.gamma.value) / sw
+    if references is not None:
+        vertex_gammas = np.asarray(problem.levels.value, dtype=float) / sw
+        gamma_opt = float(np.max(vertex_gammas))
+    else:
+        vertex_gammas = np.full(len(plants), float(problem.gamma.value) / sw)
+        gamma_opt = float(problem.gamma.value) / sw
     gamma = gamma_opt
     if gamma_relaxation > 0.0:
+        # Max-margin re-solve with each level capped at (1 + r) times the minimal one.
         t1 = time.perf_counter()
-        problem.gamma_cap.value = (1.0 + gamma_relaxation) * gamma_opt * sw
+        if references is not None:
+            problem.level_caps.value = (1.0 + gamma_relaxation) * vertex_gammas * sw
+            relaxed = problem.relaxed_levels
+        else:
+            problem.gamma_cap.value = (1.0 + gamma_relaxation) * gamma_opt * sw
+            relaxed = problem.relaxed
         problem.trace_cap.value = 10.0 * float(np.trace(problem.X.value) + np.trace(problem.Y.value))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             try:
-                problem.relaxed.solve(solver=cp.CLARABEL, **options)
+                relaxed.solve(solver=cp.CLARABEL, **options)
             except cp.error.SolverError as exc:
                 raise SynthesisError(f"relaxed solve failed: {exc}") from exc
-        stats = problem.relaxed.solver_stats
+        stats = relaxed.solver_stats
         solve += float(stats.solve_time or 0.0)
         setup += time.perf_counter() - t1 - float(stats.solve_time or 0.0)
-        status = problem.relaxed.status
+        status = relaxed.status
         if status != cp.OPTIMAL:
             raise SynthesisError(f"relaxed LMI solve status {status!r} (not optimal)")
+        vertex_gammas = (1.0 + gamma_relaxation) * vertex_gammas
         gamma = (1.0 + gamma_relaxation) * gamma_opt
+    if references is None:
+        vertex_gammas = np.full(len(plants), gamma)
     X, Y = problem.X.value, problem.Y.value
     X, Y = 0.5 * (X + X.T), 0.5 * (Y + Y.T)
     Bh, Ch, Dh = [v.value for v in problem.Bh], [v.value for v in problem.Ch], [v.value for v in problem.Dh]
-    if gamma_relaxation > 0.0:
+    if gamma_relaxation > 0.0 or references is not None:
         Ah = [v.value for v in problem.Ah]
     else:
         gamma_scaled = float(problem.gamma.value)
@@ -396,10 +450,13 @@ def _solve_scaled(plants, T: np.ndarray, sw: float, gamma_relaxation: float, sol
             raise SynthesisError(f"vertex {i}: the rebuilt controller does not stabilize the generalized plant "
                                  f"(max Re(eig) = {np.max(np.linalg.eigvals(loop.A).real):.4g}); rejected")
         value, _ = hinf_norm(loop)
-        if value > gamma * (1.0 + VERIFY_RTOL):
-            raise SynthesisError(f"vertex {i}: closed-loop H-infinity norm {value:.6g} exceeds gamma {gamma:.6g} "
-                                 f"by more than {VERIFY_RTOL:.0e} (relative); rejected")
+        if value > vertex_gammas[i] * (1.0 + VERIFY_RTOL):
+            raise SynthesisError(f"vertex {i}: closed-loop H-infinity norm {value:.6g} exceeds gamma "
+                                 f"{vertex_gammas[i]:.6g} by more than {VERIFY_RTOL:.0e} (relative); rejected")
         norms.append(value)
+    if references is not None:
+        cond["vertex_gammas"] = [float(g) for g in vertex_gammas]
+        cond["vertex_gammas_over_lti"] = [float(g / r) for g, r in zip(vertex_gammas, references)]
     return SynthesisResult(gamma=gamma, gamma_optimal=gamma_opt, controllers=controllers, closed_loop_norms=norms,
                            status="optimal", setup_time_s=setup, solve_time_s=solve, conditioning=cond)
 

@@ -21,7 +21,7 @@ import numpy as np
 
 from quarter_car_sim.vehicle import ConfigError, VehicleParameters
 
-from .models import StateSpace, quarter_car
+from .models import CONTROLLER_INPUTS, StateSpace, quarter_car
 
 #: Units a weight value may be written in, with their size in SI.
 LENGTH_UNITS_M: dict[str, float] = {"m": 1.0, "cm": 1e-2, "mm": 1e-3}
@@ -69,10 +69,18 @@ class WeightParameters:
     road_gain: float = 7e-3
     noise_gain: float = 1e-4
     units: UnitConvention = field(default_factory=UnitConvention)
+    #: Load disturbance on the chassis, ``F_load = load_gain / (s / (2 pi load_cutoff_hz) + 1) w_load``
+    #: in force units (0 = none, the method's plant). An option of the static-load study
+    #: (docs/design.md); the shipped designs hold the load by the sensor structure instead.
+    load_gain: float = 0.0
+    load_cutoff_hz: float = 0.5
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain-dict form (YAML files, design hashes)."""
-        return asdict(self)
+        """Plain-dict form (YAML files, design hashes); the load weight only when used."""
+        data = asdict(self)
+        if self.load_gain == 0.0:
+            del data["load_gain"], data["load_cutoff_hz"]
+        return data
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any], source: str = "<mapping>", prefix: str = "weights") -> "WeightParameters":
@@ -126,6 +134,9 @@ class WeightParameters:
             if not value > 0.0:
                 return name, (f"must be > 0 (got {value}): a weight pole at s = -2 pi f >= 0 is unstable or "
                               "integrating, the generalized plant would not be stabilizable")
+        if self.load_gain < 0.0 or (self.load_gain > 0.0 and not self.load_cutoff_hz > 0.0):
+            return ("load_gain" if self.load_gain < 0.0 else "load_cutoff_hz"), \
+                "must be >= 0 (load_gain) and > 0 (load_cutoff_hz): a stable low-pass load weight"
         for name in ("zs_gain", "zdef_gain"):
             if not getattr(self, name) > 0.0:
                 return name, f"must be > 0 (got {getattr(self, name)})"
@@ -144,14 +155,93 @@ class WeightParameters:
         lu, fu = self.units.length_unit_m, self.units.force_unit_n
         return replace(self, zs_gain=self.zs_gain / lu, zdef_gain=self.zdef_gain / lu, u_gain=self.u_gain / fu,
                        road_gain=self.road_gain * lu, noise_gain=self.noise_gain * lu,
-                       units=UnitConvention("m", "N"))
+                       load_gain=self.load_gain * fu, units=UnitConvention("m", "N"))
+
+
+@dataclass(frozen=True)
+class SensorModel:
+    """What the controller measures, and the fixed filters in front of the synthesized part.
+
+    The controller applied is ``K_impl = K F``: the synthesized ``K`` from the filtered
+    measurements y, behind a fixed sensor filter ``F`` from the physical signals
+    (:data:`~.models.CONTROLLER_INPUTS`) to y. F is part of the generalized plant, so the synthesis
+    knows it, and part of the controller file, so the runtime sees only z_def and z_s''.
+
+    Attributes
+    ----------
+    deflection_washout_hz : float
+        Corner of a first-order high pass ``s / (s + 2 pi f)`` on the measured deflection
+        (0 = none). With it the controller's output has no DC part from z_def, so the
+        static stiffness is the spring's, whatever the synthesis returns.
+    chassis_acceleration : bool
+        Also measure z_s'' (method.md Section 3 measures z_def only).
+    acceleration_cutoff_hz : float
+        Corner of the leaky integrator ``1 / (s + 2 pi f)`` that turns z_s'' into an
+        absolute-velocity signal (z_s' above f); keeps D22 = 0.
+    acceleration_noise_gain : float
+        Noise on that signal, in the weights' length unit per second (like W_n).
+    """
+
+    deflection_washout_hz: float = 0.0
+    chassis_acceleration: bool = False
+    acceleration_cutoff_hz: float = 0.2
+    acceleration_noise_gain: float = 1e-3
+
+    @property
+    def inputs(self) -> tuple[str, ...]:
+        """The physical signals the implemented controller reads, in order."""
+        names = tuple(CONTROLLER_INPUTS)  # ("deflection_m", "sprung_accel_m_s2")
+        return names[:2] if self.chassis_acceleration else names[:1]
+
+    @property
+    def n_filter_states(self) -> int:
+        return int(self.deflection_washout_hz > 0.0) + int(self.chassis_acceleration)
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_mapping(cls, data: Mapping[str, Any], source: str = "<mapping>",
+                     prefix: str = "measurement") -> "SensorModel":
+        """Validate and build from the ``measurement:`` block of a design file.
+
+        Raises
+        ------
+        ConfigError
+            Naming the source and the field.
+        """
+        if not isinstance(data, Mapping):
+            raise ConfigError(source, prefix, f"expected a mapping, got {type(data).__name__}")
+        known = set(cls.__dataclass_fields__)
+        unknown = sorted(set(data) - known, key=str)
+        if unknown:
+            raise ConfigError(source, f"{prefix}.{unknown[0]}", f"unknown field (known: {', '.join(sorted(known))})")
+        values: dict[str, Any] = {}
+        if "chassis_acceleration" in data:
+            if not isinstance(data["chassis_acceleration"], bool):
+                raise ConfigError(source, f"{prefix}.chassis_acceleration",
+                                  f"expected true or false, got {data['chassis_acceleration']!r}")
+            values["chassis_acceleration"] = data["chassis_acceleration"]
+        for name in ("deflection_washout_hz", "acceleration_cutoff_hz", "acceleration_noise_gain"):
+            if name not in data:
+                continue
+            value = data[name]
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ConfigError(source, f"{prefix}.{name}", f"expected a finite number, got {value!r}")
+            if value < 0.0 or (name != "deflection_washout_hz" and value == 0.0):
+                raise ConfigError(source, f"{prefix}.{name}",
+                                  f"must be {'>= 0' if name == 'deflection_washout_hz' else '> 0'}, got {value}")
+            values[name] = float(value)
+        return cls(**values)
 
 
 @dataclass(frozen=True)
 class GeneralizedPlant:
-    """``P = [A, B1, B2; C1, D11, D12; C2, D21, D22]`` with w = [w1, w2], z = [z1, z2, z3].
+    """``P = [A, B1, B2; C1, D11, D12; C2, D21, D22]`` with w = [w1, w2, ...], z = [z1, z2, z3].
 
-    State ``[z_s, z_s', z_us, z_us', x_Wzs, x_Wzdef]`` (SI); u = u_hinf in N, y = z_def + n in m.
+    State ``[z_s, z_s', z_us, z_us', x_Wzs, x_Wzdef, <sensor filters>, <load weight>]`` (SI);
+    w = [road, deflection noise, (acceleration noise), (load)]; u = u_hinf in N;
+    y = the filtered measurements (see :class:`SensorModel`).
     """
 
     A: np.ndarray
@@ -178,8 +268,44 @@ class GeneralizedPlant:
                           np.block([[self.D11, self.D12], [self.D21, self.D22]]))
 
 
+def sensor_filter(sensors: SensorModel) -> StateSpace:
+    """The fixed filter F from the physical signals (``sensors.inputs``) to the synthesis's y.
+
+    States: the washout's (``x_w' = w_w (z_def - x_w)``, ``y1 = z_def - x_w``), then the
+    leaky integrator's (``x_a' = -w_a x_a + z_s''``, ``y2 = x_a``), as in the generalized plant.
+    """
+    n_in = len(sensors.inputs)
+    n = sensors.n_filter_states
+    A, B = np.zeros((n, n)), np.zeros((n, n_in))
+    C, D = np.zeros((n_in, n)), np.zeros((n_in, n_in))
+    D[0, 0] = 1.0
+    k = 0
+    if sensors.deflection_washout_hz > 0.0:
+        w = 2.0 * math.pi * sensors.deflection_washout_hz
+        A[k, k], B[k, 0], C[0, k] = -w, w, -1.0
+        k += 1
+    if sensors.chassis_acceleration:
+        A[k, k], B[k, 1], C[1, k] = -2.0 * math.pi * sensors.acceleration_cutoff_hz, 1.0, 1.0
+    return StateSpace(A, B, C, D)
+
+
+def implemented_controller(controller: StateSpace, sensors: SensorModel) -> StateSpace:
+    """``K F``: the synthesized controller behind the sensor filter, from ``sensors.inputs`` to u_hinf.
+
+    State ``[x_K, x_F]``. With the leaky integrator the z_s'' column of D is 0.
+    """
+    f = sensor_filter(sensors)
+    if f.n_states == 0:
+        return controller
+    nk, nf = controller.n_states, f.n_states
+    A = np.block([[controller.A, controller.B @ f.C], [np.zeros((nf, nk)), f.A]])
+    B = np.vstack([controller.B @ f.D, f.B])
+    C = np.hstack([controller.C, controller.D @ f.C])
+    return StateSpace(A, B, C, controller.D @ f.D)
+
+
 def generalized_plant(vehicle: VehicleParameters, weights: WeightParameters, rho1: float, rho2: float,
-                      c0_n_s_per_m: float | None = None) -> GeneralizedPlant:
+                      c0_n_s_per_m: float | None = None, sensors: SensorModel | None = None) -> GeneralizedPlant:
     """Build P(rho) of method.md Section 3 in SI.
 
     Parameters
@@ -192,31 +318,61 @@ def generalized_plant(vehicle: VehicleParameters, weights: WeightParameters, rho
         Comfort and deflection weighting factors.
     c0_n_s_per_m : float, optional
         Damping of the synthesis model (default the passive damping c).
+    sensors : SensorModel, optional
+        What is measured (default: z_def alone, unfiltered: the method's plant).
 
     Returns
     -------
     GeneralizedPlant
         Only C1 depends on (rho1, rho2); B2, C2, D12, D21 are constant.
     """
+    sensors = SensorModel() if sensors is None else sensors
     w = weights.in_si()
     car = quarter_car(vehicle, c0_n_s_per_m)
     w_zs, w_zdef = 2.0 * math.pi * w.zs_cutoff_hz, 2.0 * math.pi * w.zdef_cutoff_hz
-    n = 6
+    with_load = w.load_gain > 0.0
+    n = 6 + sensors.n_filter_states + int(with_load)
+    n_w = 2 + int(sensors.chassis_acceleration) + int(with_load)
+    n_y = len(sensors.inputs)
     A = np.zeros((n, n))
     A[:4, :4] = car.A
     # First-order weight filters x_w' = -w x_w + w signal, output gain * rho * x_w.
     A[4, 4], A[4, :4] = -w_zs, w_zs * car.C[0]
     A[5, 5], A[5, :4] = -w_zdef, w_zdef * car.C[1]
-    B1 = np.zeros((n, 2))
+    B1 = np.zeros((n, n_w))
     B1[:4, 0] = car.B[:, 0] * w.road_gain
     B2 = np.zeros((n, 1))
     B2[:4, 0] = car.B[:, 1]
+    C2 = np.zeros((n_y, n))
+    C2[0, :4] = car.C[1]
+    D21 = np.zeros((n_y, n_w))
+    D21[0, 1] = w.noise_gain
+    # The sensor filter's states, exactly as sensor_filter() writes them (driven by the car).
+    k = 6
+    accel_state = None
+    if sensors.deflection_washout_hz > 0.0:
+        ww = 2.0 * math.pi * sensors.deflection_washout_hz
+        A[k, :4], A[k, k] = ww * car.C[1], -ww
+        C2[0, k] = -1.0
+        k += 1
+    if sensors.chassis_acceleration:
+        accel_state = k
+        A[k, :4], A[k, k] = car.C[2], -2.0 * math.pi * sensors.acceleration_cutoff_hz
+        B2[k, 0] = car.D[2, 1]
+        C2[1, k] = 1.0
+        D21[1, 2] = sensors.acceleration_noise_gain * weights.units.length_unit_m
+        k += 1
+    if with_load:
+        # A force on the chassis only (the payload's weight): through z_s'' into the car and the
+        # acceleration filter, like u but without the reaction on the wheel.
+        wl = 2.0 * math.pi * w.load_cutoff_hz
+        A[k, k], B1[k, n_w - 1] = -wl, wl
+        A[1, k] = w.load_gain / vehicle.sprung_mass_kg
+        if accel_state is not None:
+            A[accel_state, k] = w.load_gain / vehicle.sprung_mass_kg
     C1 = np.zeros((3, n))
     C1[0, 4] = w.zs_gain * rho1
     C1[1, 5] = w.zdef_gain * rho2
     D12 = np.array([[0.0], [0.0], [w.u_gain]])
-    C2 = np.zeros((1, n))
-    C2[0, :4] = car.C[1]
-    D21 = np.array([[0.0, w.noise_gain]])
-    return GeneralizedPlant(A=A, B1=B1, B2=B2, C1=C1, D11=np.zeros((3, 2)), D12=D12, C2=C2, D21=D21,
-                            D22=np.zeros((1, 1)), length_unit_m=weights.units.length_unit_m)
+    return GeneralizedPlant(A=A, B1=B1, B2=B2, C1=C1, D11=np.zeros((3, n_w)), D12=D12, C2=C2, D21=D21,
+                            D22=np.zeros((n_y, 1)), length_unit_m=weights.units.length_unit_m)

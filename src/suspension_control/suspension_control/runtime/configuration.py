@@ -108,6 +108,8 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec("rho_release_time_constant_s", 0.0, "Schedule filter time constant back toward rho_max [s] "
                   "(0: none)", 0.0, 10.0),
     ParameterSpec("rho_rate_limit_per_s", 0.0, "Schedule rate limit |d rho1/dt| [1/s] (0: none)", 0.0, 1e4),
+    ParameterSpec("schedule_lead_time_s", 0.0, "Schedule: reads z_def + lead z_def' (the deflection expected this "
+                  "far ahead) [s] (0: z_def alone)", 0.0, 1.0),
     ParameterSpec("passive_damper", "linear", "Passive strategy: linear damper or the nonlinear damper table",
                   choices=("linear", "table")),
     ParameterSpec("passive_damping_n_s_m", 1500.0, "Passive strategy, linear: damping c [N s/m]", 0.0, 1e5),
@@ -288,7 +290,7 @@ def _build_hinf(v: Mapping[str, Any], name: str, base_dir: Optional[Path], setti
             comfort_fraction=float(v["schedule_comfort_fraction"]), limit_fraction=float(v["schedule_limit_fraction"]),
             attack_time_constant_s=float(v["rho_attack_time_constant_s"]),
             release_time_constant_s=float(v["rho_release_time_constant_s"]),
-            rate_limit_per_s=float(v["rho_rate_limit_per_s"]))
+            rate_limit_per_s=float(v["rho_rate_limit_per_s"]), lead_time_s=float(v["schedule_lead_time_s"]))
         try:
             scheduler = DeflectionScheduler(schedule, settings.sample_time_s)
         except ValueError as exc:
@@ -298,6 +300,7 @@ def _build_hinf(v: Mapping[str, Any], name: str, base_dir: Optional[Path], setti
                                 divergence_force_n=float(v["divergence_force_factor"]) * settings.force_limit_n)
     except ValueError as exc:
         raise SetupError(source + " with anti_windup " + repr(v["anti_windup"]), str(exc)) from exc
+    setup.notes.append(f"controller inputs: {', '.join(vertex_set.inputs)}")
     setup.notes.append(strategy.anti_windup_note)
     setup.controller_file = str(path)
     return strategy

@@ -9,10 +9,17 @@ With the bound on the side of z_def written b (``deflection_max_m`` for z_def >=
     rho1 = rho_max - (rho_max - rho_min) * s         between, s = (r - comfort) / (limit - comfort)
     rho1 = rho_min                                   for r >= limit_fraction
 
-rho2 = 1 - rho1 is part of the design (the controller file's scheduling parameter is
-rho1). An optional first-order filter (separate time constants toward deflection control
-and back toward comfort) and an optional rate limit smooth rho1; the polytopic design is
-quadratically stable for any rate of variation, so they only shape the response.
+With ``lead_time_s`` = tau > 0 the schedule reads the deflection expected tau ahead,
+``z_def + tau z_def'`` (both measured), instead of z_def: at a road step the deflection
+rate arrives before the deflection, so the controller reaches deflection control before
+the travel is used, while on a random road (small rates) it stays at comfort.
+
+What rho1 and rho2 are along the scheduled value is part of the design: here "rho1" stands
+for the controller file's one scheduling parameter (rho1 itself on the method's polytope,
+theta for the shipped file, config/design/lpv.yaml). An optional first-order filter
+(separate time constants toward deflection control and back toward comfort) and an
+optional rate limit smooth it; the shipped file is verified stable for any rate of
+variation, so they only shape the response.
 
 Plain Python, no ROS.
 """
@@ -43,6 +50,8 @@ class ScheduleSettings:
         First-order filter time constant while rho1 increases (back to comfort); 0 = none.
     rate_limit_per_s : float
         Largest |d rho1 / dt| [1/s]; 0 = no limit.
+    lead_time_s : float
+        The schedule reads ``z_def + lead_time_s z_def'`` [s]; 0 = the deflection alone.
     """
 
     rho_min: float = 0.1
@@ -54,6 +63,7 @@ class ScheduleSettings:
     attack_time_constant_s: float = 0.0
     release_time_constant_s: float = 0.0
     rate_limit_per_s: float = 0.0
+    lead_time_s: float = 0.0
 
     def validate(self) -> None:
         """Raise ``ValueError`` naming the field when the settings are inconsistent."""
@@ -68,12 +78,12 @@ class ScheduleSettings:
         if not 0.0 <= self.comfort_fraction < self.limit_fraction <= 1.0:
             raise ValueError(f"need 0 <= comfort_fraction ({self.comfort_fraction}) < limit_fraction "
                              f"({self.limit_fraction}) <= 1")
-        for name in ("attack_time_constant_s", "release_time_constant_s", "rate_limit_per_s"):
+        for name in ("attack_time_constant_s", "release_time_constant_s", "rate_limit_per_s", "lead_time_s"):
             if values[name] < 0.0:
                 raise ValueError(f"{name}: must be >= 0, got {values[name]}")
 
 
-def rho_from_deflection(deflection_m: float, settings: ScheduleSettings) -> float:
+def rho_from_deflection(deflection_m: float, settings: ScheduleSettings, deflection_rate_m_s: float = 0.0) -> float:
     """The unfiltered schedule rho1(z_def) (see the module docstring).
 
     Parameters
@@ -82,12 +92,15 @@ def rho_from_deflection(deflection_m: float, settings: ScheduleSettings) -> floa
         Measured suspension deflection z_def [m].
     settings : ScheduleSettings
         Schedule parameters.
+    deflection_rate_m_s : float
+        Measured deflection rate [m/s] (used with ``settings.lead_time_s``).
 
     Returns
     -------
     float
         rho1 in [rho_min, rho_max].
     """
+    deflection_m = deflection_m + settings.lead_time_s * deflection_rate_m_s
     if deflection_m >= 0.0:
         ratio = deflection_m / settings.deflection_max_m
     else:
@@ -130,6 +143,7 @@ class DeflectionScheduler:
         self._rho_min = settings.rho_min
         self._rho_max = settings.rho_max
         self._slope = (settings.rho_max - settings.rho_min) / (settings.limit_fraction - settings.comfort_fraction)
+        self._lead = settings.lead_time_s
         self.rho = settings.rho_max
 
     def reset(self, rho: float | None = None) -> None:
@@ -137,8 +151,9 @@ class DeflectionScheduler:
         self.rho = self.settings.rho_max if rho is None else min(max(rho, self.settings.rho_min),
                                                                   self.settings.rho_max)
 
-    def update(self, deflection_m: float) -> float:
-        """Advance one sample with the measured deflection; return the new rho1."""
+    def update(self, deflection_m: float, deflection_rate_m_s: float = 0.0) -> float:
+        """Advance one sample with the measured deflection (and rate); return the new rho1."""
+        deflection_m += self._lead * deflection_rate_m_s
         ratio = deflection_m * (self._inverse_max if deflection_m >= 0.0 else self._inverse_min)
         if ratio <= self._comfort:
             target = self._rho_max

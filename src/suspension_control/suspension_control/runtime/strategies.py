@@ -21,12 +21,13 @@ up and the wheel down; a damper gives ``-c z_def'``. Plain Python + numpy, no RO
 from __future__ import annotations
 
 import math
+from operator import itemgetter
 from typing import Callable, Optional
 
 import numpy as np
 
 from suspension_control.design.polytope import polytope_weights
-from suspension_control.runtime.blended_controller import BlendedController, choose_anti_windup
+from suspension_control.runtime.blended_controller import BlendedController, choose_anti_windup, controller_inputs
 from suspension_control.runtime.scheduling import DeflectionScheduler
 
 STRATEGY_NAMES = ("passive", "skyhook", "lti", "lpv")
@@ -139,6 +140,10 @@ class HinfStrategy:
     parameter (rho1, or e.g. theta with rho1 and rho2 linear in it): the LPV controller
     scheduled by a :class:`DeflectionScheduler`, whose value is that parameter.
 
+    The controller's inputs are the measurements its file names (``inputs``), passed in
+    that order: ``deflection_m`` and/or ``sprung_accel_m_s2`` of :meth:`compute`. The
+    schedule and the ``-c0 z_def'`` term always use the measured deflection and rate.
+
     Parameters
     ----------
     vertex_set : VertexControllerSet
@@ -154,8 +159,22 @@ class HinfStrategy:
         diverged [N].
     """
 
+    #: The measurements :meth:`compute` receives, by controller-input name
+    #: (``suspension_control.design.models.CONTROLLER_INPUTS``), in this order.
+    MEASURED_INPUTS: tuple[str, ...] = ("deflection_m", "sprung_accel_m_s2")
+
     def __init__(self, vertex_set: object, scheduler: Optional[DeflectionScheduler], anti_windup: str,
                  divergence_force_n: float) -> None:
+        inputs = controller_inputs(vertex_set)
+        missing = [name for name in inputs if name not in self.MEASURED_INPUTS]
+        if missing or not inputs:
+            raise ValueError(f"the runtime does not measure the controller inputs {missing or inputs} "
+                             f"(it measures {', '.join(self.MEASURED_INPUTS)})")
+        # How compute() hands the measurements to the controller: the deflection alone as a
+        # float (the fast path, version-1 files), else a tuple in the file's input order.
+        self._deflection_only = inputs == ("deflection_m",)
+        indices = tuple(self.MEASURED_INPUTS.index(name) for name in inputs)
+        self._pick = None if indices == tuple(range(len(self.MEASURED_INPUTS))) else itemgetter(*indices)
         n_params = len(vertex_set.parameter_names)
         if n_params == 0:
             if scheduler is not None:
@@ -205,13 +224,18 @@ class HinfStrategy:
 
     def compute(self, deflection_m: float, deflection_rate_m_s: float, sprung_accel_m_s2: float) -> float:
         if self.scheduler is not None:
-            rho = self.scheduler.update(deflection_m)
+            rho = self.scheduler.update(deflection_m, deflection_rate_m_s)
             self.rho = rho
             t = rho - self._rho_low
             self.alpha = alpha = [self._low0 + self._slope0 * t, self._low1 + self._slope1 * t]
         else:
             alpha = self.alpha
-        u_hinf = self._output(alpha, deflection_m)
+        if self._deflection_only:
+            u_hinf = self._output(alpha, deflection_m)
+        else:  # the acceleration of this sample results from the force applied over the previous one
+            measured = (deflection_m, sprung_accel_m_s2)
+            pick = self._pick
+            u_hinf = self._output(alpha, measured if pick is None else pick(measured))
         # The state's part C x, not D y: a stiff controller may legitimately ask for a large
         # D y near an end stop (D ~ 3.6e5 N/m for the road-holding design).
         if not abs(self.controller.state_output) <= self.divergence_force_n or u_hinf != u_hinf:
