@@ -159,3 +159,17 @@ def test_criterion_weightings_pick_different_ends() -> None:
     j = {name: {w: float(np.dot(t, v)) for w, v in (("c", V_COMFORT), ("r", V_ROADHOLDING))}
          for name, t in ((n, t / passive_terms(vehicle)) for n, t in terms.items())}
     assert j["comfort"]["c"] < j["holding"]["c"] and j["holding"]["r"] < j["comfort"]["r"]
+
+
+def test_interpolated_design_that_fails_verification_is_refused_before_writing(tmp_path: Path, capsys,
+                                                                               edited_design) -> None:
+    """Between the two J_v optima no Lyapunov matrix common to both end loops is found (docs/design.md)."""
+    def between_optima(d: dict) -> None:
+        d["scheduling"].update(rho1={"at_min": 0.75, "at_max": 0.2}, rho2={"at_min": 1.0, "at_max": 0.2})
+
+    path = edited_design(tmp_path, "lpv", between_optima)
+    out = tmp_path / "lpv.yaml"
+    assert synthesize_main([str(path), "--output", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert str(path) in err and "design.scheduling.method" in err and "Lyapunov" in err
+    assert len(err.strip().splitlines()) == 1 and not out.exists()

@@ -177,7 +177,7 @@ def main(args: Sequence[str] | None = None) -> int:
         low, high = lpv.bounds[0] if lpv.n_params else (0.0, 0.0)
         for rho in np.linspace(low, high, 3):
             k = lpv.blended([rho], form="continuous").as_state_space()
-            loops[f"LPV frozen rho1={rho:.2f}"] = controller_loop(vehicle, k, lpv.c0_n_s_per_m, lpv.inputs)
+            loops[f"LPV frozen {lpv.parameter_names[0] if lpv.n_params else 'rho'}={rho:.2f}"] = controller_loop(vehicle, k, lpv.c0_n_s_per_m, lpv.inputs)
     if opts.skyhook:
         alphas = np.linspace(0.0, 1.0, opts.points)
         c_values = np.linspace(opts.skyhook_c_range[0], opts.skyhook_c_range[1], opts.points)
