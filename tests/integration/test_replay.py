@@ -50,7 +50,7 @@ def source_bag(tmp_path_factory) -> Path:
 
 
 class Receiver:
-    """Raw subscriptions of the replayed topics (and /clock); arrival times and bytes."""
+    """Raw subscriptions of the replayed topics (and /clock); arrival (reception) times and bytes."""
 
     def __init__(self, context, clock: bool = False) -> None:
         from rclpy.executors import SingleThreadedExecutor
@@ -64,8 +64,11 @@ class Receiver:
         self.got: list[tuple[str, int, bytes]] = []
         self.clock: list[int] = []
         for topic, cls in ((MEAS, PlantMeasurement), (CMD, ForceCommand), (STATUS, ControllerStatus)):
-            self.node.create_subscription(cls, topic, lambda d, _t=topic: self.got.append((_t, time.monotonic_ns(), d)),
-                                          qos, raw=True)
+            # Arrival = the middleware's reception time of the sample (rmw received_timestamp),
+            # not when this process's executor gets to the callback: at 2,000 messages/s that
+            # Python queue lags by 1-2 ms on this VM, which is the receiver's delay, not replay's.
+            self.node.create_subscription(
+                cls, topic, lambda d, info, _t=topic: self.got.append((_t, info["received_timestamp"], d)), qos, raw=True)
         if clock:
             self.node.create_subscription(Clock, "/clock", lambda m: self.clock.append(
                 m.clock.sec * 10**9 + m.clock.nanosec), 100)
