@@ -158,7 +158,7 @@ def test_realtime_watchdog_applies_and_flags_failsafe(rclpy_context, start_proce
     assert responder.serve(plant) == 0, plant.output()
     assert time.monotonic() - t0 > 0.8                       # paced to the wall clock
     # Real time does not wait for a slow subscriber: on a loaded machine a stall longer than
-    # the QoS depth (100 ms) may drop samples, so check order and flags, not completeness.
+    # the QoS depth may drop samples, so check order and flags, not completeness.
     m = responder.measurements
     seqs = [x.sequence for x in m]
     assert seqs == sorted(set(seqs)) and seqs[-1] == 800

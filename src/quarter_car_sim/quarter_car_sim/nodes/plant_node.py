@@ -38,7 +38,7 @@ from quarter_car_sim.vehicle import ConfigError, load_vehicle, resolve_path
 from suspension_msgs.msg import ForceCommand, PlantMeasurement
 
 # docs/interfaces.md
-SAMPLE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=100)
+SAMPLE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=2000)
 CLOCK_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=1)
 SERVICE_PERIOD_STEPS = 50   # serve parameter services every 50 steps (cheap, yet responsive)
 STARTUP_SETTLE_S = 0.3      # let discovery finish both ways once the graph is matched

@@ -30,7 +30,7 @@ from suspension_control.runtime.configuration import (PARAMETERS, SPECS, SetupEr
 from suspension_control.runtime.loop import PeriodicLoop, WindowStatistics
 from suspension_control.runtime.supervisor import ControllerRuntime, describe_faults
 
-DATA_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=100,
+DATA_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=2000,
                       durability=DurabilityPolicy.VOLATILE)
 STATUS_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=10)
 
