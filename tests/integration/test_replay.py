@@ -1,9 +1,9 @@
 """The replay node over DDS: a bag written with the library, republished and received here.
 
-Stated tolerance of the timing, measured at the receiver (so DDS and this process's own
-executor are in it): each message's arrival, relative to the first one, against its
+Stated tolerance of the timing, measured at the receiver (DDS reception times, so DDS is
+in it but not this process's executor): each message's arrival, relative to the first one, against its
 recorded offset / rate: median error under 1 ms, 90 % of the messages within 10 ms (the
-shared 2-core VM stalls for tens of ms now and then, docs/runtime-facts.md; the replay
+shared 2-core VM stalls for tens of ms now and then; the replay
 keeps its absolute schedule and catches up), and the whole stream's duration within 3 %.
 """
 from __future__ import annotations

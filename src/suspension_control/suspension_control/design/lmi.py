@@ -208,22 +208,20 @@ class _LmiProblem:
             m41 = C1 @ X + D12 @ Ch
             m42 = C1 + D12 @ Dh @ C2
             m43 = D11 + D12 @ Dh @ D21
-            # Symmetrize explicitly: cvxpy checks symmetry of PSD constraints numerically.
-            big = cp.bmat([
-                [m11, m21.T, m31.T, m41.T],
-                [m21, m22, m32.T, m42.T],
-                [m31, m32, -g * np.eye(n_w), m43.T],
-                [m41, m42, m43, -g * np.eye(n_z)],
-            ])
-            full.append(0.5 * (big + big.T) << -self.margin * np.eye(2 * n + n_w + n_z))
-            gi = self.levels[i]
-            big_i = cp.bmat([
-                [m11, m21.T, m31.T, m41.T],
-                [m21, m22, m32.T, m42.T],
-                [m31, m32, -gi * np.eye(n_w), m43.T],
-                [m41, m42, m43, -gi * np.eye(n_z)],
-            ])
-            per_vertex.append(0.5 * (big_i + big_i.T) << -self.margin * np.eye(2 * n + n_w + n_z))
+
+            def bounded_real(level):
+                """The full Bounded Real LMI at this vertex with performance level ``level``."""
+                big = cp.bmat([
+                    [m11, m21.T, m31.T, m41.T],
+                    [m21, m22, m32.T, m42.T],
+                    [m31, m32, -level * np.eye(n_w), m43.T],
+                    [m41, m42, m43, -level * np.eye(n_z)],
+                ])
+                # Symmetrize explicitly: cvxpy checks symmetry of PSD constraints numerically.
+                return 0.5 * (big + big.T) << -self.margin * np.eye(2 * n + n_w + n_z)
+
+            full.append(bounded_real(g))
+            per_vertex.append(bounded_real(self.levels[i]))
             # Ah appears only, and free, in the (2, 1) block, so (projection lemma) the full
             # LMI holds for some Ah iff its two principal sub-LMIs without row/column 2 and
             # without row/column 1 hold: the same minimal gamma with two cones of size
