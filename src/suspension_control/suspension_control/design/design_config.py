@@ -22,9 +22,11 @@ from quarter_car_sim.vehicle import ConfigError, VehicleParameters, load_vehicle
 
 from .controller_file import (ControllerVertex, StateSpaceMatrices, VertexControllerSet, design_hash)
 from .discretize import METHODS, discretize
-from .lmi import LEVELS, SynthesisError, SynthesisResult, synthesize_polytopic
-from .polytope import vertex_coordinates
 from .interpolated import output_blend_vertices, require_stable_ends, verify_interpolated
+from .lmi import LEVELS, SynthesisError, SynthesisResult, synthesize_lti, synthesize_polytopic
+from .models import controller_loop
+from .polytope import polytope_weights, vertex_coordinates
+from .static_load import MIN_STATIC_STIFFNESS_FRACTION, static_stiffness_n_m
 from .weights import SensorModel, WeightParameters, generalized_plant, implemented_controller
 
 RHO_NAMES: tuple[str, str] = ("rho1", "rho2")
@@ -338,8 +340,6 @@ def _check_static_load(spec: DesignSpec, controllers: list) -> None:
 
     The stiffness is affine in the vertex weights at DC, so the vertices bound every blend.
     """
-    from .static_load import MIN_STATIC_STIFFNESS_FRACTION, static_stiffness_n_m
-
     k = spec.vehicle.spring_stiffness_n_m
     for i, controller in enumerate(controllers):
         stiffness = static_stiffness_n_m(spec.vehicle, controller, spec.c0_n_s_per_m, spec.sensors.inputs)
@@ -353,10 +353,6 @@ def _check_static_load(spec: DesignSpec, controllers: list) -> None:
 
 def _synthesize_interpolated(spec: DesignSpec, names, bounds, plants, plant_at):
     """One LTI design per vertex, output-blended, verified (:mod:`.interpolated`)."""
-    from .lmi import synthesize_lti
-    from .models import controller_loop
-    from .polytope import polytope_weights
-
     if len(names) != 1:
         raise ConfigError(spec.source, "design.scheduling.parameters",
                           "an interpolated design schedules exactly one parameter")
