@@ -82,8 +82,10 @@ def main(args: Sequence[str] | None = None) -> int:
         print(f"  interpolated LPV verified: stable frozen at {check['frozen_grid_points']} points (slowest pole "
               f"{check['frozen_max_real_eig']:.3g} 1/s), common Lyapunov matrix (margin "
               f"{check['common_lyapunov_margin']:.3g}): any rate of rho")
-    print(f"  inputs: {', '.join(controllers.inputs)}; static stiffness with the spring: "
-          f"{min(static_stiffness_n_m(spec.vehicle, v.continuous.as_state_space(), controllers.c0_n_s_per_m, controllers.inputs) for v in controllers.vertices):.4g} N/m (k = {spec.vehicle.spring_stiffness_n_m:g})")
+    stiffness = min(static_stiffness_n_m(spec.vehicle, v.continuous.as_state_space(), controllers.c0_n_s_per_m,
+                                         controllers.inputs) for v in controllers.vertices)
+    print(f"  inputs: {', '.join(controllers.inputs)}; static stiffness with the spring: {stiffness:.4g} N/m "
+          f"(k = {spec.vehicle.spring_stiffness_n_m:g})")
     passive_sag = payload_response_m(spec.vehicle, None, spec.vehicle.damping_n_s_m)
     sags = [payload_response_m(spec.vehicle, v.continuous.as_state_space(), controllers.c0_n_s_per_m,
                                controllers.inputs) for v in controllers.vertices]

@@ -28,6 +28,7 @@ from typing import Callable, Sequence
 
 import cvxpy as cp
 import numpy as np
+import scipy.linalg
 
 from .hinf_norm import hinf_norm
 from .lmi import SynthesisError, closed_loop
@@ -44,7 +45,7 @@ LYAPUNOV_EPS = 1e-6
 
 def output_blend_vertices(controllers: Sequence[StateSpace]) -> list[StateSpace]:
     """Vertex matrices of the output-blended controller (see the module docstring)."""
-    A = _block_diagonal([k.A for k in controllers])
+    A = scipy.linalg.block_diag(*(k.A for k in controllers))
     B = np.vstack([k.B for k in controllers])
     orders = [k.n_states for k in controllers]
     vertices = []
@@ -70,16 +71,6 @@ def require_stable_ends(controllers: Sequence[StateSpace]) -> None:
         if not pole < 0.0:
             raise SynthesisError(f"the vertex {i} controller is unstable itself (pole with real part {pole:.4g} 1/s), "
                                  "so it cannot run beside the other one")
-
-
-def _block_diagonal(blocks: Sequence[np.ndarray]) -> np.ndarray:
-    n = sum(b.shape[0] for b in blocks)
-    out = np.zeros((n, n))
-    k = 0
-    for b in blocks:
-        out[k:k + b.shape[0], k:k + b.shape[0]] = b
-        k += b.shape[0]
-    return out
 
 
 def blend(vertices: Sequence[StateSpace], alpha: Sequence[float]) -> StateSpace:
@@ -160,8 +151,6 @@ def common_lyapunov_margin(loops: Sequence[np.ndarray]) -> float:
     (the controller states are scaled arbitrarily: without this Clarabel fails on these
     loops); the returned margin is recomputed from the P found (``inf`` when none).
     """
-    import scipy.linalg
-
     mean = sum(loops) / len(loops)
     _, T = scipy.linalg.matrix_balance(mean, permute=False)
     T_inv = np.linalg.inv(T)

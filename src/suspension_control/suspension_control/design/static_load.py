@@ -3,7 +3,7 @@
 A constant force F on the chassis (a payload's weight) settles at the deflection
 ``z_def = F / k_static``. Passive, k_static = k. With ``u = K(s) y - c0 z_def'`` it is
 ``k - K_zdef(0)`` when the controller reads z_def alone; every H-infinity design of the
-method's plant cancels most of k (docs/design.md, "Static load"). Computed here from the
+method's plant cancels most of k (docs/design.md, "What the controller measures"). Computed here from the
 closed loop itself, so it holds for any controller inputs. Plain numpy, no ROS.
 """
 from __future__ import annotations
@@ -11,7 +11,9 @@ from __future__ import annotations
 from typing import Sequence
 
 import numpy as np
+import scipy.signal
 
+from quarter_car_sim.payload import Payload
 from quarter_car_sim.vehicle import VehicleParameters
 
 from .models import StateSpace, feedback_loop, measured_rows, quarter_car
@@ -19,6 +21,8 @@ from .models import StateSpace, feedback_loop, measured_rows, quarter_car
 #: Every shipped controller keeps at least this fraction of the spring at DC (static sag at
 #: most 1.25 x the passive car's).
 MIN_STATIC_STIFFNESS_FRACTION = 0.8
+#: The payload of config/scenarios/payload_100kg.yaml (a passenger getting in).
+REFERENCE_PAYLOAD = Payload(mass_kg=100.0, start_time_s=1.0, ramp_time_s=2.0)
 
 
 def chassis_force_car(vehicle: VehicleParameters, c0_n_s_per_m: float) -> StateSpace:
@@ -30,6 +34,13 @@ def chassis_force_car(vehicle: VehicleParameters, c0_n_s_per_m: float) -> StateS
     return StateSpace(car.A, np.hstack([force, car.B[:, 1:]]), car.C, np.hstack([force_out, car.D[:, 1:]]))
 
 
+def _payload_loop(vehicle: VehicleParameters, controller: StateSpace | None, c0_n_s_per_m: float,
+                  inputs: Sequence[str]) -> StateSpace:
+    """The loop from a chassis force to the car's outputs (``controller=None``: passive, damping c0)."""
+    car = chassis_force_car(vehicle, c0_n_s_per_m)
+    return car if controller is None else feedback_loop(car, controller, measured_rows(inputs))
+
+
 def static_stiffness_n_m(vehicle: VehicleParameters, controller: StateSpace, c0_n_s_per_m: float,
                          inputs: Sequence[str] = ("deflection_m",)) -> float:
     """``F / z_def`` at DC for a constant chassis force F, the controller in the loop [N/m].
@@ -37,34 +48,23 @@ def static_stiffness_n_m(vehicle: VehicleParameters, controller: StateSpace, c0_
     Returns ``inf`` when the deflection does not move at DC, and a negative value when the
     controller more than cancels the spring.
     """
-    loop = feedback_loop(chassis_force_car(vehicle, c0_n_s_per_m), controller, measured_rows(inputs))
+    loop = _payload_loop(vehicle, controller, c0_n_s_per_m, inputs)
     row = 1  # z_def
     gain = loop.C[row] @ np.linalg.solve(-loop.A, loop.B[:, 0]) + loop.D[row, 0]
     return float("inf") if gain == 0.0 else float(1.0 / gain)
 
 
-def payload_sag_m(stiffness_n_m: float, payload_kg: float, gravity_m_s2: float = 9.81) -> float:
-    """Static deflection of a payload on a car of static stiffness ``stiffness_n_m`` [m] (negative: down)."""
-    return -payload_kg * gravity_m_s2 / stiffness_n_m
-
-
 def payload_response_m(vehicle: VehicleParameters, controller: StateSpace | None, c0_n_s_per_m: float,
-                       inputs: Sequence[str] = ("deflection_m",), mass_kg: float = 100.0, start_time_s: float = 1.0,
-                       ramp_time_s: float = 2.0, duration_s: float = 10.0,
-                       sample_time_s: float = 1e-3) -> tuple[float, float]:
-    """Most negative and final deflection of the linear car when a payload comes on [m].
+                       inputs: Sequence[str] = ("deflection_m",), payload: Payload = REFERENCE_PAYLOAD,
+                       duration_s: float = 10.0, sample_time_s: float = 1e-3) -> tuple[float, float]:
+    """Most negative and final deflection of the linear car when ``payload`` comes on [m].
 
-    The payload's weight is ramped in with a half-cosine over ``ramp_time_s`` from
-    ``start_time_s``, as in ``config/scenarios/payload_100kg.yaml``; the final value is the
-    mean over the last second. ``controller=None`` is the passive car (damping c0).
+    The default is the payload of ``config/scenarios/payload_100kg.yaml``; the final value is
+    the mean over the last second. ``controller=None`` is the passive car (damping c0).
     """
-    import scipy.signal
-
-    car = chassis_force_car(vehicle, c0_n_s_per_m)
-    loop = car if controller is None else feedback_loop(car, controller, measured_rows(inputs))
+    loop = _payload_loop(vehicle, controller, c0_n_s_per_m, inputs)
     t = np.arange(0.0, duration_s, sample_time_s)
-    s = np.clip((t - start_time_s) / ramp_time_s, 0.0, 1.0) if ramp_time_s > 0 else (t >= start_time_s) * 1.0
-    force = -mass_kg * vehicle.gravity_m_s2 * 0.5 * (1.0 - np.cos(np.pi * s))
+    force = np.array([payload.force_n(float(time_s), vehicle.gravity_m_s2) for time_s in t])
     row = 1  # z_def
     system = scipy.signal.StateSpace(loop.A, loop.B[:, :1], loop.C[row:row + 1], loop.D[row:row + 1, :1])
     _, z_def, _ = scipy.signal.lsim(system, force, t)

@@ -21,7 +21,7 @@ import numpy as np
 
 from quarter_car_sim.vehicle import ConfigError, VehicleParameters
 
-from .models import CONTROLLER_INPUTS, StateSpace, quarter_car
+from .models import CONTROLLER_INPUTS, StateSpace, measured_rows, quarter_car
 
 #: Units a weight value may be written in, with their size in SI.
 LENGTH_UNITS_M: dict[str, float] = {"m": 1.0, "cm": 1e-2, "mm": 1e-3}
@@ -343,33 +343,31 @@ def generalized_plant(vehicle: VehicleParameters, weights: WeightParameters, rho
     B1[:4, 0] = car.B[:, 0] * w.road_gain
     B2 = np.zeros((n, 1))
     B2[:4, 0] = car.B[:, 1]
-    C2 = np.zeros((n_y, n))
-    C2[0, :4] = car.C[1]
     D21 = np.zeros((n_y, n_w))
     D21[0, 1] = w.noise_gain
-    # The sensor filter's states, exactly as sensor_filter() writes them (driven by the car).
-    k = 6
-    accel_state = None
-    if sensors.deflection_washout_hz > 0.0:
-        ww = 2.0 * math.pi * sensors.deflection_washout_hz
-        A[k, :4], A[k, k] = ww * car.C[1], -ww
-        C2[0, k] = -1.0
-        k += 1
+    # The sensor filter F (sensor_filter: the controller file holds K F), driven by the car's
+    # measured signals s = Cs x_car + Ds u: x_F' = A_F x_F + B_F s, y = C_F x_F + D_F s.
+    f = sensor_filter(sensors)
+    rows = measured_rows(sensors.inputs)
+    cs, ds = car.C[rows], car.D[rows, 1:]
+    nf = f.n_states
+    filt = slice(6, 6 + nf)
+    A[filt, :4], A[filt, filt], B2[filt] = f.B @ cs, f.A, f.B @ ds
+    C2 = np.hstack([f.D @ cs, np.zeros((n_y, 2)), f.C, np.zeros((n_y, n - 6 - nf))])
+    if np.any(f.D @ ds != 0.0):
+        raise ValueError("the sensor filter passes u straight to y (D22 != 0)")
     if sensors.chassis_acceleration:
-        accel_state = k
-        A[k, :4], A[k, k] = car.C[2], -2.0 * math.pi * sensors.acceleration_cutoff_hz
-        B2[k, 0] = car.D[2, 1]
-        C2[1, k] = 1.0
         D21[1, 2] = sensors.acceleration_noise_gain * weights.units.length_unit_m
-        k += 1
     if with_load:
         # A force on the chassis only (the payload's weight): through z_s'' into the car and the
-        # acceleration filter, like u but without the reaction on the wheel.
+        # sensor filter, like u but without the reaction on the wheel.
+        k = 6 + nf
         wl = 2.0 * math.pi * w.load_cutoff_hz
         A[k, k], B1[k, n_w - 1] = -wl, wl
         A[1, k] = w.load_gain / vehicle.sprung_mass_kg
-        if accel_state is not None:
-            A[accel_state, k] = w.load_gain / vehicle.sprung_mass_kg
+        # Its part of the measured signals: it adds load_gain x_l / m_s to z_s'' directly.
+        in_signals = np.array([w.load_gain / vehicle.sprung_mass_kg if car_row == 2 else 0.0 for car_row in rows])
+        A[filt, k] = f.B @ in_signals
     C1 = np.zeros((3, n))
     C1[0, 4] = w.zs_gain * rho1
     C1[1, 5] = w.zdef_gain * rho2
