@@ -9,6 +9,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/PlantMeasurement.msg"
   "msg/ForceCommand.msg"
   "msg/ControllerStatus.msg"
+  "msg/RecorderProgress.msg"
   DEPENDENCIES std_msgs
 )
 

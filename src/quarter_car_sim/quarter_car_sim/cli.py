@@ -1,0 +1,132 @@
+"""The command-line contract every executable of the project keeps.
+
+Exit codes (the same for nodes and tools):
+
+==========  ==============================================================================
+``0``       done: the job finished and nothing was lost (a node stopped by Ctrl-C or
+            SIGTERM also exits 0)
+``1``       the job ran and failed: data lost, a peer lost, a write failed, a check failed
+``2``       bad input, nothing done: an unreadable params file, an unknown parameter, a bad
+            value, a missing input file, an output folder that cannot be written
+==========  ==============================================================================
+
+A refusal is one line on standard error, ``<program>: error: <what>: <problem>``, naming
+the file, field or parameter; never a traceback. Inputs and output folders are checked
+before any expensive work.
+
+ROS is imported only inside the functions that need it.
+"""
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any, Iterable, Sequence
+
+EXIT_OK = 0
+EXIT_FAILURE = 1
+EXIT_USAGE = 2
+
+# Parameters every rclpy node declares by itself (never "unknown").
+_BUILTIN_PARAMETERS = frozenset({"use_sim_time", "start_type_description_service"})
+
+
+class UsageError(Exception):
+    """Bad input (exit code 2); the message is one line naming what is wrong."""
+
+
+def one_line(text: object) -> str:
+    """``text`` squeezed onto one line (for messages that may carry newlines)."""
+    return " ".join(str(text).split())
+
+
+def print_error(program: str, message: object) -> None:
+    """The one-line refusal or failure on standard error."""
+    print(f"{program}: error: {one_line(message)}", file=sys.stderr, flush=True)
+
+
+def params_files(args: Sequence[str] | None) -> list[str]:
+    """The ``--params-file`` arguments of a ROS command line (``sys.argv`` when None)."""
+    argv = list(sys.argv if args is None else args)
+    return [argv[i + 1] for i, arg in enumerate(argv[:-1]) if arg == "--params-file"]
+
+
+def check_params_files(args: Sequence[str] | None) -> None:
+    """Refuse a ``--params-file`` that is missing or not a YAML mapping, before rcl sees it.
+
+    rcl's own refusal is a multi-line log and traceback; this one names the file and the
+    problem on one line (:class:`UsageError`).
+    """
+    from quarter_car_sim.vehicle import ConfigError, load_yaml_file
+
+    for name in params_files(args):
+        try:
+            data = load_yaml_file(Path(name))
+        except ConfigError as exc:
+            raise UsageError(f"params file {name}: {exc.problem}") from None
+        if not isinstance(data, dict):
+            raise UsageError(f"params file {name}: expected a mapping of node names to "
+                             f"'ros__parameters', got {type(data).__name__}")
+        for node_name, section in data.items():
+            if not isinstance(section, dict) or not isinstance(section.get("ros__parameters"), dict):
+                raise UsageError(f"params file {name}: field '{node_name}': expected a mapping with "
+                                 f"'ros__parameters'")
+
+
+def init_ros(args: Sequence[str] | None = None, **kwargs: Any) -> None:
+    """``rclpy.init`` after :func:`check_params_files`; :class:`UsageError` if rcl refuses."""
+    import rclpy
+
+    check_params_files(args)
+    try:
+        rclpy.init(args=args, **kwargs)
+    except Exception as exc:  # RCLError and friends: a command line rcl cannot take
+        raise UsageError(f"cannot start ROS: {one_line(exc)}") from None
+
+
+def unknown_parameters(node: Any, also_known: Iterable[str] = ()) -> list[str]:
+    """Names given to ``node`` (params file or ``-p``) that it does not declare.
+
+    rclpy ignores them silently, so a typo (``force_limt_n``) would leave the default in
+    force; the caller refuses to start instead.
+    """
+    # rclpy keeps the overrides of the command line and params files in this attribute;
+    # there is no public accessor in Jazzy.
+    overrides = getattr(node, "_parameter_overrides", {}) or {}
+    known = set(_BUILTIN_PARAMETERS) | set(also_known)
+    return sorted(name for name in overrides if name not in known and not node.has_parameter(name))
+
+
+def refuse_unknown_parameters(node: Any, also_known: Iterable[str] = ()) -> None:
+    """:class:`UsageError` naming every parameter ``node`` was given but does not declare."""
+    unknown = unknown_parameters(node, also_known)
+    if unknown:
+        plural = "s" if len(unknown) > 1 else ""
+        raise UsageError(f"unknown parameter{plural} {', '.join(repr(n) for n in unknown)} for "
+                         f"{node.get_name()} (a typo? `--ros-args` lists must match the declared names)")
+
+
+def check_output_dir(path: str | Path, what: str = "output folder") -> Path:
+    """Create ``path`` if needed and prove it writable (a file is created and removed).
+
+    Raises :class:`UsageError` naming ``what`` and ``path``; call it before the expensive
+    work, so that a read-only folder is found in a second, not after a long solve.
+    """
+    folder = Path(path)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".write-check-"):
+            pass
+    except OSError as exc:
+        raise UsageError(f"{what} {folder}: cannot write there: {exc.strerror or exc}") from None
+    return folder
+
+
+def check_output_file(path: str | Path, what: str = "output file") -> Path:
+    """:func:`check_output_dir` of the file's folder; refuses a path that is a folder."""
+    target = Path(path)
+    if target.is_dir():
+        raise UsageError(f"{what} {target}: is a folder")
+    check_output_dir(target.parent if str(target.parent) else Path(os.curdir), what=f"{what} {target}: folder")
+    return target
