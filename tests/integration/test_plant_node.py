@@ -223,7 +223,10 @@ def test_runtime_parameter_changes_are_validated(rclpy_context, start_process, c
             responder.executor.spin_once(timeout_sec=0.01)
         return future.result().results[0]
 
-    assert set_one("watchdog_timeout_s", 0.05).successful
+    assert set_one("watchdog_timeout_s", 0.01).successful          # tightening the safety net: allowed
+    loosened = set_one("watchdog_timeout_s", 0.05)                  # loosening it: never, during a run
+    assert not loosened.successful and "only be lowered" in loosened.reason and "0.02" in loosened.reason
+    assert not set_one("lockstep_timeout_s", 5.0).successful
     refused = set_one("backend", "mujoco")
     assert not refused.successful and "read-only" in refused.reason
     out_of_range = set_one("lockstep_timeout_s", -1.0)
@@ -251,4 +254,5 @@ def test_unreadable_params_file_is_a_clean_error(start_process, tmp_path):
                            "--params-file", str(tmp_path / "missing.yaml")], name="plant_node")
     assert plant.wait(timeout=30) == 2
     output = plant.output()
-    assert "plant_node: error: cannot start ROS" in output and "Traceback" not in output
+    assert output.strip() == (f"plant_node: error: params file {tmp_path / 'missing.yaml'}: cannot read: "
+                              "No such file or directory")   # one line, naming the file

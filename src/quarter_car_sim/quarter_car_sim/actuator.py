@@ -6,7 +6,13 @@ command, the force bound (clip to +-``force_bound_n``, counted as saturated) and
 first-order lag of bandwidth ``bandwidth_hz`` (exact discretization over one sample:
 ``F <- a F + (1 - a) F_cmd``, ``a = exp(-2 pi f_c dt)``; ``bandwidth_hz = 0`` means no
 lag). The fail-safe force is the passive damping law ``-c z_def'`` with the vehicle's
-``c`` (unless ``failsafe_damping_n_s_m`` says otherwise). Plain Python, no ROS.
+``c`` (unless ``failsafe_damping_n_s_m`` says otherwise).
+
+When commands return after a fail-safe, the command is rate-limited: it may change by at
+most ``2 force_bound_n dt / resume_ramp_time_s`` per sample until it has caught up with
+the controller's, so a controller that comes back (restarted, resumed, or answering
+again) cannot jump the force from the fail-safe value to its bound in one sample.
+Plain Python, no ROS.
 """
 from __future__ import annotations
 
@@ -30,11 +36,15 @@ class ActuatorLimits:
         Corner frequency of the first-order lag [Hz]; 0 for an ideal actuator.
     failsafe_damping_n_s_m : float
         Damping c of the fail-safe law ``F = -c z_def'`` [N s/m] (>= 0).
+    resume_ramp_time_s : float
+        After a fail-safe, the time a command change of ``2 force_bound_n`` takes at the
+        rate limit [s] (>= 0; 0: no rate limit).
     """
 
     force_bound_n: float = 3000.0
     bandwidth_hz: float = 0.0
     failsafe_damping_n_s_m: float = 1500.0
+    resume_ramp_time_s: float = 0.1
 
     def __post_init__(self) -> None:
         self.validate("<actuator>")
@@ -42,7 +52,8 @@ class ActuatorLimits:
     def validate(self, source: str | Path) -> None:
         """Raise :class:`ConfigError` naming ``source`` and the field if a value is invalid."""
         checks = (("force_bound_n", lambda v: v > 0.0, "> 0"), ("bandwidth_hz", lambda v: v >= 0.0, ">= 0"),
-                  ("failsafe_damping_n_s_m", lambda v: v >= 0.0, ">= 0"))
+                  ("failsafe_damping_n_s_m", lambda v: v >= 0.0, ">= 0"),
+                  ("resume_ramp_time_s", lambda v: v >= 0.0, ">= 0"))
         for name, ok, rule in checks:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or not ok(value):
@@ -100,6 +111,8 @@ class Actuator:
         self.limits = limits
         self.sample_time_s = float(sample_time_s)
         self._lag = math.exp(-2.0 * math.pi * limits.bandwidth_hz * sample_time_s) if limits.bandwidth_hz > 0.0 else 0.0
+        ramp_s = limits.resume_ramp_time_s
+        self.max_resume_step_n = 2.0 * limits.force_bound_n * self.sample_time_s / ramp_s if ramp_s > 0.0 else math.inf
         self.reset()
 
     def reset(self) -> None:
@@ -108,6 +121,9 @@ class Actuator:
         self.rejected_commands = 0
         self.failsafe_steps = 0
         self.saturated_steps = 0
+        self.ramped_steps = 0
+        self._target_n = 0.0
+        self._resuming = False
 
     def failsafe_force_n(self, deflection_rate_m_s: float) -> float:
         """The fail-safe passive damping force ``-c z_def'`` (before bound and lag)."""
@@ -135,5 +151,14 @@ class Actuator:
             self.saturated_steps += 1
         if failsafe:
             self.failsafe_steps += 1
+            self._resuming = True
+        elif self._resuming:  # commands are back after a fail-safe: rate-limited until caught up
+            change = target - self._target_n
+            if abs(change) > self.max_resume_step_n:
+                target = self._target_n + math.copysign(self.max_resume_step_n, change)
+                self.ramped_steps += 1
+            else:
+                self._resuming = False
+        self._target_n = target
         self.force_n = self._lag * self.force_n + (1.0 - self._lag) * target
         return ActuatorOutput(self.force_n, rejected, failsafe, saturated)

@@ -55,3 +55,24 @@ def test_limits_from_mapping_validate_fields():
         with pytest.raises(ConfigError) as info:
             ActuatorLimits.from_mapping(data, "plant.yaml")
         assert info.value.field == field and info.value.source == "plant.yaml"
+
+
+def test_commands_returning_after_a_failsafe_are_rate_limited_until_caught_up():
+    dt, bound, ramp_s = 1e-3, 3000.0, 0.1
+    act = Actuator(ActuatorLimits(force_bound_n=bound, failsafe_damping_n_s_m=1500.0, resume_ramp_time_s=ramp_s), dt)
+    assert act.apply(500.0, 0.0).applied_force_n == 500.0      # no fail-safe yet: no limit
+    previous = act.apply(None, 0.2).applied_force_n               # fail-safe: -300 N at once
+    assert previous == pytest.approx(-300.0)
+    step = 2.0 * bound * dt / ramp_s                              # 60 N per sample
+    forces = [act.apply(-3000.0, 0.2).applied_force_n for _ in range(60)]
+    changes = [abs(b - a) for a, b in zip([previous] + forces, forces)]
+    assert max(changes) <= step + 1e-9
+    assert forces[0] == pytest.approx(-360.0) and forces[-1] == -3000.0   # 2700 N in 45 steps, then caught up
+    assert act.ramped_steps == 44                                 # the 45th change is exactly the limit
+    assert act.apply(3000.0, 0.0).applied_force_n == 3000.0     # caught up: the limit is off again
+
+
+def test_no_resume_ramp_when_its_time_is_zero():
+    act = Actuator(ActuatorLimits(resume_ramp_time_s=0.0), 1e-3)
+    act.apply(None, 0.0)
+    assert act.apply(-3000.0, 0.0).applied_force_n == -3000.0

@@ -7,12 +7,22 @@ Publishes ``PlantMeasurement`` and ``/clock`` every 1 ms of simulation time, sub
 Topics, QoS and the lockstep protocol: docs/interfaces.md; usage: docs/plant.md.
 
 Pacing ``lockstep``: step k + 1 only once the command answering measurement k has arrived
-(or ``lockstep_timeout_s`` passed: counted, fail-safe force). ``realtime``: steps paced to
-absolute wall-clock deadlines (late steps counted, never skipped), the latest command
-applied, and a watchdog that switches to the fail-safe force when no command came for
-``watchdog_timeout_s``. Commands are taken from the subscription with a wait set of our
-own (the fastest way measured, see docs/plant.md); parameter services are served
-between steps. The run ends at the scenario's duration: one summary line, exit code 0.
+(or ``lockstep_timeout_s`` passed: counted, fail-safe force). A controller silent for
+``controller_loss_timeout_s`` is lost: the run ends (exit 1), or goes on at full speed with
+the fail-safe force until answers return, as ``on_controller_loss`` says. With
+``recorder_window_steps`` > 0 the plant never runs more than that many steps ahead of what
+the recorder has written (its RecorderProgress), so no sample can be lost on the way to
+the bag. ``realtime``: steps paced to absolute wall-clock deadlines (late steps counted,
+never skipped), the latest command applied, and a watchdog that switches to the
+fail-safe force when no command came for ``watchdog_timeout_s``. In both, a command
+answering a measurement that was not asked for is ignored and counted, commands that
+return after a fail-safe are rate-limited (``resume_ramp_time_s``), and a second
+measurement publisher, or more command publishers than ``command_publishers``, on the
+topics ends the run (another graph on this ROS domain). Commands are taken from the
+subscription with a wait set of our own (the fastest way measured, see docs/plant.md);
+parameter services are served between steps. The run ends at the scenario's duration:
+one summary line, exit code 0 (1 when the run failed, 2 for bad parameters: the
+contract of :mod:`quarter_car_sim.cli`).
 """
 from __future__ import annotations
 
@@ -32,20 +42,28 @@ from rclpy.signals import SignalHandlerGuardCondition
 from rosgraph_msgs.msg import Clock
 
 from quarter_car_sim.actuator import Actuator, ActuatorLimits
+from quarter_car_sim.cli import EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, init_ros, print_error, \
+    refuse_unknown_parameters
 from quarter_car_sim.plant import PlantState, make_backend
 from quarter_car_sim.scenario import load_scenario
 from quarter_car_sim.vehicle import ConfigError, load_vehicle, resolve_path
-from suspension_msgs.msg import ForceCommand, PlantMeasurement
+from suspension_msgs.msg import ForceCommand, PlantMeasurement, RecorderProgress
 
 # docs/interfaces.md
 SAMPLE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=2000)
 CLOCK_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=1)
+PROGRESS_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=1)
 SERVICE_PERIOD_STEPS = 50   # serve parameter services every 50 steps (cheap, yet responsive)
+GRAPH_CHECK_PERIOD_STEPS = 1000  # look for foreign publishers once a simulated second
 STARTUP_SETTLE_S = 0.3      # let discovery finish both ways once the graph is matched
 
 
-class ParameterError(Exception):
+class ParameterError(UsageError):
     """A node parameter is invalid; the message names it."""
+
+
+class RunFailure(Exception):
+    """The run cannot go on (controller lost, recorder stopped, a foreign graph); one line."""
 
 
 def _float_range(low: float, high: float) -> list[FloatingPointRange]:
@@ -61,10 +79,28 @@ PARAMETERS = {
     "geometry_file": ("config/plant/mujoco_geometry.yaml",
                       "MuJoCo backend: suspension geometry YAML (ignored by two_dof)", None, True),
     "pacing": ("lockstep", "lockstep (deterministic, as fast as the controller) | realtime (wall clock)", None, True),
-    "lockstep_timeout_s": (0.5, "Lockstep: wait this long for the answer to a step, then count a timeout [s]",
+    "lockstep_timeout_s": (0.5, "Lockstep: wait this long for the answer to a step, then count a timeout [s]; "
+                           "at run time only lowered (the start value is the bound)",
                            _float_range(1e-4, 60.0), False),
-    "watchdog_timeout_s": (0.02, "Realtime: no command within this time gives the fail-safe force [s]",
+    "controller_loss_timeout_s": (1.0, "Lockstep: no answer for this long (timeouts in a row) means the controller "
+                                  "is lost [s]", _float_range(1e-3, 600.0), True),
+    "on_controller_loss": ("stop", "Lockstep, controller lost: stop (end the run, exit 1) | failsafe (go on at "
+                           "full speed with the fail-safe force, back to lockstep when answers return)", None, True),
+    "recorder_window_steps": (0, "Lockstep: run at most this many steps ahead of what the recorder has written "
+                              "(RecorderProgress; < the 2000-sample queues); 0: no recorder to wait for",
+                              [IntegerRange(from_value=0, to_value=1500, step=1)], True),
+    "recorder_progress_topic": ("/suspension/recorder_progress", "RecorderProgress topic (recorder_window_steps > 0)",
+                                None, True),
+    "recorder_timeout_s": (10.0, "Lockstep: end the run (exit 1) if the recorder has not caught up after this [s]",
+                           _float_range(0.1, 3600.0), True),
+    "watchdog_timeout_s": (0.02, "Realtime: no command within this time gives the fail-safe force [s]; at run "
+                           "time only lowered (the start value is the bound)",
                            _float_range(1e-3, 10.0), False),
+    "resume_ramp_time_s": (0.1, "After a fail-safe, returning commands may change by 2 force_bound_n dt / this per "
+                           "step until caught up [s]; 0: no limit", _float_range(0.0, 10.0), True),
+    "command_publishers": (1, "Command publishers expected; a second measurement publisher or more command "
+                           "publishers than this ends the run (another graph on the domain)",
+                           [IntegerRange(from_value=1, to_value=100, step=1)], True),
     "late_tolerance_s": (0.0005, "Realtime: a step starting later than its deadline by more than this is late [s]",
                          _float_range(0.0, 1.0), True),
     "wait_for_subscribers": (1, "Matched measurement subscriptions (and a command publisher) to wait for; 0: none",
@@ -98,6 +134,11 @@ class Counters:
     timeouts: int = 0
     late_steps: int = 0
     watchdog_trips: int = 0
+    accepted_commands: int = 0
+    unexpected_commands: int = 0    # answering a measurement that was not asked for: ignored
+    late_commands: int = 0          # lockstep: answering a step that had already timed out: ignored
+    controller_losses: int = 0
+    recorder_waits: int = 0         # lockstep: steps held back for the recorder
 
 
 class PlantNode(Node):
@@ -120,7 +161,13 @@ class PlantNode(Node):
             raise ParameterError(f"parameter 'backend': expected two_dof or mujoco, got {p['backend']!r}")
         if p["pacing"] not in ("lockstep", "realtime"):
             raise ParameterError(f"parameter 'pacing': expected lockstep or realtime, got {p['pacing']!r}")
-        for topic in ("measurement_topic", "command_topic", "clock_topic"):
+        if p["on_controller_loss"] not in ("stop", "failsafe"):
+            raise ParameterError(f"parameter 'on_controller_loss': expected stop or failsafe, "
+                                 f"got {p['on_controller_loss']!r}")
+        topics = ["measurement_topic", "command_topic", "clock_topic"]
+        if p["recorder_window_steps"] > 0:
+            topics.append("recorder_progress_topic")
+        for topic in topics:
             if not isinstance(p[topic], str) or not p[topic]:
                 raise ParameterError(f"parameter '{topic}': expected a topic name, got {p[topic]!r}")
         self.pacing = p["pacing"]
@@ -146,10 +193,19 @@ class PlantNode(Node):
         duration_s = p["duration_s"] or self.scenario.duration_s
         self.last_sequence = int(round(duration_s / self.dt_s))
         limits = ActuatorLimits(force_bound_n=p["force_bound_n"], bandwidth_hz=p["actuator_bandwidth_hz"],
-                                failsafe_damping_n_s_m=self.vehicle.damping_n_s_m)
+                                failsafe_damping_n_s_m=self.vehicle.damping_n_s_m,
+                                resume_ramp_time_s=p["resume_ramp_time_s"])
         self.actuator = Actuator(limits, self.dt_s)
         self.lockstep_timeout_ns = int(p["lockstep_timeout_s"] * 1e9)
         self.watchdog_timeout_ns = int(p["watchdog_timeout_s"] * 1e9)
+        # The safety envelope: a run-time change may tighten these, never loosen them.
+        self._timeout_bounds_ns = {"lockstep_timeout_s": self.lockstep_timeout_ns,
+                                   "watchdog_timeout_s": self.watchdog_timeout_ns}
+        self.controller_loss_timeout_ns = int(p["controller_loss_timeout_s"] * 1e9)
+        self.stop_on_controller_loss = p["on_controller_loss"] == "stop"
+        self.recorder_window_steps = int(p["recorder_window_steps"]) if self.pacing == "lockstep" else 0
+        self.recorder_timeout_ns = int(p["recorder_timeout_s"] * 1e9)
+        self.command_publishers = int(p["command_publishers"])
         self.late_tolerance_ns = int(p["late_tolerance_s"] * 1e9)
         self.wait_for_subscribers = int(p["wait_for_subscribers"])
         self.startup_timeout_s = float(p["startup_timeout_s"])
@@ -159,27 +215,63 @@ class PlantNode(Node):
         self._meas_pub = self.create_publisher(PlantMeasurement, p["measurement_topic"], SAMPLE_QOS)
         self._clock_pub = self.create_publisher(Clock, p["clock_topic"], CLOCK_QOS)
         self._cmd_sub = self.create_subscription(ForceCommand, p["command_topic"], self._on_command, SAMPLE_QOS)
+        self._progress_sub = None
+        if self.recorder_window_steps:
+            self._progress_sub = self.create_subscription(RecorderProgress, p["recorder_progress_topic"],
+                                                          self._on_progress, PROGRESS_QOS)
+        # What the recorder has written of the measurement and command topics (-1: not heard yet).
+        self._recorded_measurements = -1
+        self._recorded_commands = -1
+        self._recorder_problem = ""
         self._measurement_msg = PlantMeasurement()
         self._measurement_msg.header.frame_id = self.backend.name
         self._measurement_msg.travel_min_m = self.backend.travel_min_m
         self._measurement_msg.travel_max_m = self.backend.travel_max_m
         self._clock_msg = Clock()
-        # Latest command: its sequence, force and wall-clock arrival time.
+        # The newest measurement published: the one whose answer is awaited in lockstep.
+        self._published_sequence = -1
+        # Latest accepted command: its sequence, force and wall-clock arrival time.
         self._cmd_sequence = -1
         self._cmd_force_n = 0.0
         self._cmd_rx_ns = 0
         # A wait set of our own over the command subscription and the signal guard.
         self._sigint_gc = SignalHandlerGuardCondition(context=self.context)
         self._wait_set = _rclpy.WaitSet(1, 1, 0, 0, 0, 0, self.context.handle)
+        self._progress_wait_set = _rclpy.WaitSet(1, 1, 0, 0, 0, 0, self.context.handle)
         self._service_executor = SingleThreadedExecutor(context=self.context)
         self._service_executor.add_node(self)
 
     # -- commands ---------------------------------------------------------------------------
 
     def _on_command(self, msg: ForceCommand) -> None:
-        self._cmd_sequence = msg.measurement_sequence
+        sequence = msg.measurement_sequence
+        if self.pacing == "lockstep":
+            accepted = sequence == self._published_sequence
+        else:  # the answer to the newest measurement, or a repeat of it; never one not yet sent
+            accepted = self._cmd_sequence <= sequence <= self._published_sequence
+        if not accepted:
+            if self.pacing == "lockstep" and sequence < self._published_sequence:
+                self.counters.late_commands += 1
+            else:
+                self.counters.unexpected_commands += 1
+            return
+        self.counters.accepted_commands += 1
+        self._cmd_sequence = sequence
         self._cmd_force_n = msg.force_n
         self._cmd_rx_ns = time.monotonic_ns()
+
+    def _on_progress(self, msg: RecorderProgress) -> None:
+        written = dict(zip(msg.topics, msg.messages_written))
+        for attribute, topic in (("_recorded_measurements", self._meas_pub.topic_name),
+                                 ("_recorded_commands", self._cmd_sub.topic_name)):
+            if topic not in written:
+                self._recorder_problem = (f"the recorder ({msg.bag_path}) does not record {topic}: "
+                                          "recorder_window_steps needs the measurement and command topics")
+                return
+            setattr(self, attribute, max(getattr(self, attribute), int(written[topic])))
+        if msg.write_errors or msg.stopped:
+            self._recorder_problem = (f"the recorder stopped writing {msg.bag_path}" if msg.stopped else
+                                      f"the recorder failed to write {msg.write_errors} messages to {msg.bag_path}")
 
     def _take_commands(self, until_ns: int) -> bool:
         """Wait for commands until ``until_ns`` (monotonic), taking each; False on shutdown.
@@ -216,14 +308,78 @@ class PlantNode(Node):
             self._on_command(info[0])
 
     def _on_set_parameters(self, params: list) -> SetParametersResult:
+        # The timeouts are part of the safety net: any process on the domain may call this
+        # service, so a change may only tighten them (the start-up value is the bound).
+        changes = {}
         for param in params:
-            if param.name == "lockstep_timeout_s":
-                self.lockstep_timeout_ns = int(param.value * 1e9)
-            elif param.name == "watchdog_timeout_s":
-                self.watchdog_timeout_ns = int(param.value * 1e9)
-            else:
+            bound_ns = self._timeout_bounds_ns.get(param.name)
+            if bound_ns is None:
                 return SetParametersResult(successful=False, reason=f"'{param.name}' cannot change during a run")
+            value_ns = int(param.value * 1e9)
+            if value_ns > bound_ns:
+                return SetParametersResult(successful=False, reason=(
+                    f"'{param.name}' may only be lowered during a run: {param.value:g} s is above its start "
+                    f"value {bound_ns / 1e9:g} s (restart the plant to raise it)"))
+            changes[param.name] = value_ns
+        self.lockstep_timeout_ns = changes.get("lockstep_timeout_s", self.lockstep_timeout_ns)
+        self.watchdog_timeout_ns = changes.get("watchdog_timeout_s", self.watchdog_timeout_ns)
         return SetParametersResult(successful=True)
+
+    # -- the recorder and the graph -----------------------------------------------------------
+
+    def _take_progress(self, until_ns: int | None) -> None:
+        """Take the recorder's progress messages; wait for one until ``until_ns`` if given."""
+        ws, sub = self._progress_wait_set, self._progress_sub
+        while True:
+            info = sub.handle.take_message(sub.msg_type, sub.raw)
+            if info is not None:
+                self._on_progress(info[0])
+                continue
+            if until_ns is None:
+                return
+            remaining = until_ns - time.monotonic_ns()
+            if remaining <= 0:
+                return
+            ws.clear_entities()
+            ws.add_subscription(sub.handle)
+            ws.add_guard_condition(self._sigint_gc.handle)
+            ws.wait(remaining)
+            if not self.context.ok():
+                return
+            until_ns = None if sub.handle.pointer in ws.get_ready_entities("subscription") else until_ns
+
+    def _recorder_lag(self) -> int:
+        """Steps between what was sent (measurements, accepted commands) and what is in the bag."""
+        return max(self.counters.measurements - self._recorded_measurements,
+                   self.counters.accepted_commands - self._recorded_commands)
+
+    def _hold_for_recorder(self) -> None:
+        """Lockstep: wait while the recorder is more than its window behind; RunFailure if it stays so."""
+        if self._recorder_lag() <= self.recorder_window_steps:
+            return
+        self._take_progress(None)
+        if self._recorder_lag() > self.recorder_window_steps:
+            self.counters.recorder_waits += 1
+            deadline = time.monotonic_ns() + self.recorder_timeout_ns
+            while self._recorder_lag() > self.recorder_window_steps and not self._recorder_problem:
+                if time.monotonic_ns() >= deadline:
+                    raise RunFailure(f"the recorder is {self._recorder_lag()} messages behind and has not caught up "
+                                     f"within recorder_timeout_s = {self.recorder_timeout_ns / 1e9:g} s")
+                self._take_progress(deadline)
+                if not self.context.ok():
+                    return
+        if self._recorder_problem:
+            raise RunFailure(self._recorder_problem)
+
+    def _check_alone(self) -> None:
+        """RunFailure if another graph publishes on this plant's topics (same ROS domain)."""
+        plants = self.count_publishers(self._meas_pub.topic_name)
+        controllers = self.count_publishers(self._cmd_sub.topic_name)
+        if plants > 1 or controllers > self.command_publishers:
+            raise RunFailure(f"foreign publishers on this domain: {plants} on {self._meas_pub.topic_name} (1 expected), "
+                             f"{controllers} on {self._cmd_sub.topic_name} ({self.command_publishers} expected); "
+                             "another graph is using ROS_DOMAIN_ID "
+                             f"{self.context.get_domain_id()}")
 
     # -- stepping ---------------------------------------------------------------------------
 
@@ -245,6 +401,7 @@ class PlantNode(Node):
         m.applied_force_n = applied_force_n
         m.flags = flags | (PlantMeasurement.FLAG_END_STOP if state.at_end_stop else 0)
         self._meas_pub.publish(m)
+        self._published_sequence = k
         self.counters.measurements += 1
 
     def _advance(self, command_n: float | None, state: PlantState, extra_flags: int) -> tuple[PlantState, float, int]:
@@ -260,50 +417,106 @@ class PlantNode(Node):
             flags |= PlantMeasurement.FLAG_FORCE_SATURATED
         return state, out.applied_force_n, flags
 
+    def _graph_ready(self) -> bool:
+        if self.wait_for_subscribers and (self._meas_pub.get_subscription_count() < self.wait_for_subscribers
+                                          or self._cmd_sub.get_publisher_count() < 1):
+            return False
+        if self.recorder_window_steps:  # the recorder's first progress message (it names its topics)
+            self._take_progress(None)
+            if self._recorded_measurements < 0 and not self._recorder_problem:
+                return False
+        return True
+
     def wait_for_graph(self) -> bool:
-        """Wait for the subscribers and a command publisher; False on timeout or shutdown."""
-        if self.wait_for_subscribers == 0:
+        """Wait for the subscribers, a command publisher and the recorder; False on shutdown.
+
+        Raises RunFailure after ``startup_timeout_s``, or when another graph publishes on
+        the topics.
+        """
+        if self.wait_for_subscribers == 0 and not self.recorder_window_steps:
             return True
         deadline = time.monotonic() + self.startup_timeout_s
         while self.context.ok():
-            if (self._meas_pub.get_subscription_count() >= self.wait_for_subscribers
-                    and self._cmd_sub.get_publisher_count() >= 1):
+            if self._graph_ready():
                 time.sleep(STARTUP_SETTLE_S)
+                if self._recorder_problem:
+                    raise RunFailure(self._recorder_problem)
+                self._check_alone()
                 return self.context.ok()
             if time.monotonic() > deadline:
-                self.get_logger().error(
+                recorder = ""
+                if self.recorder_window_steps:
+                    recorder = (", recorder progress " + ("seen" if self._recorded_measurements >= 0 else "not seen")
+                                + f" on {self._progress_sub.topic_name}")
+                raise RunFailure(
                     f"startup_timeout_s passed: {self._meas_pub.get_subscription_count()} of "
                     f"{self.wait_for_subscribers} measurement subscriptions, "
-                    f"{self._cmd_sub.get_publisher_count()} command publishers")
-                return False
+                    f"{self._cmd_sub.get_publisher_count()} command publishers{recorder}")
             self._service_executor.spin_once(timeout_sec=0.02)
         return False
 
     def _serve(self, k: int) -> None:
+        if k % GRAPH_CHECK_PERIOD_STEPS == 0:
+            self._check_alone()
         if k % SERVICE_PERIOD_STEPS == 0:
             try:
                 self._service_executor.spin_once(timeout_sec=0.0)
             except Exception as exc:  # a failing service request must not stop the simulation
                 self.get_logger().error(f"parameter service request failed: {type(exc).__name__}: {exc}")
 
+    def _await_answer(self, k: int) -> bool | None:
+        """Wait up to ``lockstep_timeout_s`` for the answer to step k; None on shutdown."""
+        deadline = time.monotonic_ns() + self.lockstep_timeout_ns
+        while self._cmd_sequence != k:
+            if not self._take_commands(deadline):
+                return None
+            if time.monotonic_ns() >= deadline:
+                break
+        return self._cmd_sequence == k
+
     def run_lockstep(self) -> bool:
-        """Run to the end in lockstep; False if interrupted."""
+        """Run to the end in lockstep; False if interrupted, RunFailure if the run cannot go on."""
         state = self.backend.reset()
         self._publish(0, state, 0.0, 0)
+        lost = False          # the controller was lost and the run goes on in fail-safe
+        silent_since_ns = None
         for k in range(self.last_sequence + 1):
-            deadline = time.monotonic_ns() + self.lockstep_timeout_ns
-            while self._cmd_sequence < k:
-                if not self._take_commands(deadline):
+            if lost:  # full speed: take what came, wait for nothing
+                late_before = self.counters.late_commands
+                self._drain_commands()
+                answered = self._cmd_sequence == k
+                # Any answer, even to an old step, means the controller is back (e.g. resumed and
+                # working through its queue): wait for its answers again.
+                if answered or self.counters.late_commands > late_before:
+                    lost, silent_since_ns = False, None
+                    self.get_logger().warning(f"answers are back at step {k} (t = {k * self.dt_s:.3f} s): "
+                                              "lockstep again, the force rate-limited from the fail-safe")
+            else:
+                started_ns = time.monotonic_ns()
+                answered = self._await_answer(k)
+                if answered is None:
                     return False
-                if time.monotonic_ns() >= deadline and self._cmd_sequence < k:
-                    break
-            answered = self._cmd_sequence == k
-            if not answered:
-                self.counters.timeouts += 1
+                if answered:
+                    silent_since_ns = None
+                else:
+                    self.counters.timeouts += 1
+                    silent_since_ns = started_ns if silent_since_ns is None else silent_since_ns
+                    silent_ns = time.monotonic_ns() - silent_since_ns
+                    if silent_ns >= self.controller_loss_timeout_ns:
+                        self.counters.controller_losses += 1
+                        message = (f"controller lost: no answer for {silent_ns / 1e9:.2f} s, since step {k} "
+                                   f"(t = {k * self.dt_s:.3f} s)")
+                        if self.stop_on_controller_loss:
+                            raise RunFailure(message + "; on_controller_loss = stop: the run ends")
+                        self.get_logger().error(message + "; on_controller_loss = failsafe: going on with the "
+                                                "fail-safe force at full speed")
+                        lost = True
             if k == self.last_sequence:
                 break  # the last answer is waited for (so it is recorded) but not applied
             flags = 0 if answered else PlantMeasurement.FLAG_LOCKSTEP_TIMEOUT
             state, force, flags = self._advance(self._cmd_force_n if answered else None, state, flags)
+            if self.recorder_window_steps:
+                self._hold_for_recorder()
             self._publish(k + 1, state, force, flags)
             self._serve(k)
         return True
@@ -343,14 +556,17 @@ class PlantNode(Node):
             self._serve(k)
         return True
 
-    def summary(self, completed: bool, wall_s: float) -> str:
+    def summary(self, outcome: str, wall_s: float) -> str:
+        """The run's one summary line; ``outcome`` is done, interrupted or failed."""
         c, a = self.counters, self.actuator
         rate = c.steps / wall_s if wall_s > 0 else 0.0
-        return (f"plant_node: {'done' if completed else 'interrupted'}: backend={self.backend.name} "
+        return (f"plant_node: {outcome}: backend={self.backend.name} "
                 f"pacing={self.pacing} scenario={self.scenario.name} measurements={c.measurements} steps={c.steps} "
                 f"sim_time_s={c.steps * self.dt_s:.3f} timeouts={c.timeouts} late_steps={c.late_steps} "
                 f"rejected_commands={a.rejected_commands} failsafe_steps={a.failsafe_steps} "
-                f"saturated_steps={a.saturated_steps} watchdog_trips={c.watchdog_trips} "
+                f"saturated_steps={a.saturated_steps} ramped_steps={a.ramped_steps} watchdog_trips={c.watchdog_trips} "
+                f"unexpected_commands={c.unexpected_commands} late_commands={c.late_commands} "
+                f"controller_losses={c.controller_losses} recorder_waits={c.recorder_waits} "
                 f"wall_s={wall_s:.3f} steps_per_s={rate:.0f}")
 
     def flush(self) -> None:
@@ -360,33 +576,43 @@ class PlantNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
+    """Run the plant to the end of its scenario; the exit codes of :mod:`quarter_car_sim.cli`."""
     try:
-        rclpy.init(args=args)
-    except Exception as exc:  # e.g. a --params-file that cannot be read or parsed
-        print(f"plant_node: error: cannot start ROS: {exc}", file=sys.stderr, flush=True)
-        return 2
+        init_ros(args)
+    except UsageError as exc:
+        print_error("plant_node", exc)
+        return EXIT_USAGE
     node = None
-    code = 0
+    code = EXIT_OK
     try:
         node = PlantNode()
+        refuse_unknown_parameters(node)
         if not node.wait_for_graph():
-            code = 1 if node.context.ok() else 0
-            if code == 0:
-                print("plant_node: interrupted before the run started", flush=True)
+            print("plant_node: interrupted before the run started", flush=True)
         else:
             # The first log message is slow (rosout set-up): send it before the clock starts.
             node.get_logger().info(f"running {node.scenario.name} on {node.backend.name}, {node.pacing}, "
                                    f"{node.last_sequence} steps of {node.dt_s * 1e3:g} ms")
             t0 = time.monotonic()
-            completed = node.run_lockstep() if node.pacing == "lockstep" else node.run_realtime()
+            failure = None
+            try:
+                completed = node.run_lockstep() if node.pacing == "lockstep" else node.run_realtime()
+            except RunFailure as exc:
+                completed, failure = False, exc
             wall_s = time.monotonic() - t0
             node.flush()
-            print(node.summary(completed, wall_s), flush=True)
-    except (ParameterError, ConfigError) as exc:
-        print(f"plant_node: error: {exc}", file=sys.stderr, flush=True)
-        code = 2
+            print(node.summary("failed" if failure else "done" if completed else "interrupted", wall_s), flush=True)
+            if failure is not None:
+                print_error("plant_node", failure)
+                code = EXIT_FAILURE
+    except (UsageError, ConfigError) as exc:
+        print_error("plant_node", exc)
+        code = EXIT_USAGE
+    except RunFailure as exc:  # before the run: the graph never came, or is not ours alone
+        print_error("plant_node", exc)
+        code = EXIT_FAILURE
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        code = 0
+        code = EXIT_OK
     finally:
         if node is not None:
             node.destroy_node()
