@@ -19,10 +19,12 @@ ROS is imported only inside the functions that need it.
 from __future__ import annotations
 
 import os
+import secrets
+import stat
 import sys
 import tempfile
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import Any, Callable, Iterable, Sequence
 
 EXIT_OK = 0
 EXIT_FAILURE = 1
@@ -130,3 +132,54 @@ def check_output_file(path: str | Path, what: str = "output file") -> Path:
         raise UsageError(f"{what} {target}: is a folder")
     check_output_dir(target.parent if str(target.parent) else Path(os.curdir), what=f"{what} {target}: folder")
     return target
+
+
+def check_input_file(path: str | Path, what: str = "input file", max_bytes: int | None = None) -> Path:
+    """Refuse an input file that is missing, not a regular file, unreadable or too large.
+
+    Raises :class:`UsageError` naming ``what`` and ``path``. A device or FIFO (``/dev/zero``)
+    is refused before anything reads it; ``max_bytes`` bounds what a loader will read.
+    """
+    target = Path(path)
+    try:
+        info = target.stat()
+    except OSError as exc:
+        raise UsageError(f"{what} {target}: {exc.strerror or exc}") from None
+    if stat.S_ISDIR(info.st_mode):
+        raise UsageError(f"{what} {target}: is a folder")
+    if not stat.S_ISREG(info.st_mode):
+        raise UsageError(f"{what} {target}: not a regular file")
+    if max_bytes is not None and info.st_size > max_bytes:
+        raise UsageError(f"{what} {target}: {info.st_size} bytes, more than the {max_bytes} accepted")
+    try:
+        with open(target, "rb"):
+            pass
+    except OSError as exc:
+        raise UsageError(f"{what} {target}: cannot read: {exc.strerror or exc}") from None
+    return target
+
+
+def write_atomically(path: str | Path, write: Callable[[Path], None]) -> Path:
+    """Write ``path`` through ``write(temporary)``, then rename the temporary over it.
+
+    The temporary is in the same folder (so the rename is atomic) and removed if ``write``
+    fails: a reader sees the old file or the new one, never half of one. It is created with
+    the usual permissions (``0o666`` less the umask) and synced before the rename.
+    """
+    target = Path(path)
+    temporary = target.with_name(f".{target.name}.{os.getpid()}-{secrets.token_hex(4)}.tmp")
+    os.close(os.open(temporary, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
+    try:
+        write(temporary)
+        with open(temporary, "rb") as handle:
+            os.fsync(handle.fileno())
+        os.replace(temporary, target)
+    except BaseException:
+        temporary.unlink(missing_ok=True)
+        raise
+    return target
+
+
+def write_text_atomically(path: str | Path, text: str) -> Path:
+    """:func:`write_atomically` of a UTF-8 text."""
+    return write_atomically(path, lambda temporary: temporary.write_text(text, encoding="utf-8"))

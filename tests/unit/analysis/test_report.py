@@ -66,16 +66,25 @@ def test_analyze_writes_report_tables_and_figures(bags, tmp_path: Path, capsys) 
 
 
 def test_labels_and_unreadable_bags(bags, tmp_path: Path, capsys) -> None:
+    """A bag that is not MCAP is bad input: refused before anything is analysed or written (exit 2)."""
     broken = tmp_path / "broken.mcap"
     broken.write_bytes(b"not an mcap at all")
     code = analyze_main([str(bags["passive"]), str(broken), "-o", str(tmp_path / "o"), "--labels", "A", "B"])
-    assert code == 1
-    captured = capsys.readouterr()
-    assert "broken.mcap" in captured.err and "not an MCAP" in captured.err
-    assert "A" in captured.out
-    assert analyze_main([str(broken), "-o", str(tmp_path / "o2")]) == 2
-    assert not (tmp_path / "o2").exists()
+    assert code == 2
+    assert capsys.readouterr().err == f"analyze: error: bag {broken}: not an MCAP file (bad magic)\n"
+    assert not (tmp_path / "o").exists()
     assert analyze_main([str(bags["passive"]), "--labels", "x", "y"]) == 2
+    assert "--labels: 2 labels for 1 bags" in capsys.readouterr().err
+
+
+def test_a_bag_without_a_run_is_reported_and_the_others_analysed(bags, tmp_path: Path, capsys) -> None:
+    other = tmp_path / "chatter.mcap"
+    with BagWriter(other) as bag:
+        bag.add_topic("/chatter", "std_msgs/msg/String")
+    assert analyze_main([str(bags["passive"]), str(other), "-o", str(tmp_path / "o"), "--no-figures"]) == 1
+    assert "no suspension_msgs/msg/PlantMeasurement topic" in capsys.readouterr().err
+    assert analyze_main([str(other), "-o", str(tmp_path / "o2")]) == 2
+    assert not (tmp_path / "o2").exists()
 
 
 def test_truncated_bag_is_analysed_with_a_warning(bags, tmp_path: Path) -> None:

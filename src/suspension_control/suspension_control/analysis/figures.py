@@ -6,7 +6,6 @@
 """
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import Sequence
 
@@ -16,6 +15,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
 import numpy as np  # noqa: E402
 from scipy import signal  # noqa: E402
+
+from quarter_car_sim.cli import write_atomically  # noqa: E402
 
 from .run_data import RunData  # noqa: E402
 
@@ -31,11 +32,10 @@ TIME_SERIES = (
 
 def _save(fig: plt.Figure, path: Path) -> Path:
     # Written to a temporary name, then renamed: never a half-written PNG under the real name.
-    temporary = path.with_name(f".{path.name}.tmp")
-    fig.savefig(temporary, dpi=110, format="png")
-    plt.close(fig)
-    os.replace(temporary, path)
-    return path
+    try:
+        return write_atomically(path, lambda temporary: fig.savefig(temporary, dpi=110, format="png"))
+    finally:
+        plt.close(fig)
 
 
 def _legend(ax: plt.Axes) -> None:

@@ -1,20 +1,24 @@
-"""KPI tables (Markdown, CSV) and the report folder of an analysis.
+"""KPI and integrity tables (Markdown, CSV) and the report folder of an analysis.
 
-:func:`analyze_bags` loads runs, computes their KPIs, writes ``kpis.csv``, ``kpis.md``,
-the figures and ``report.md`` into one folder and returns the KPIs.
+:func:`analyze_bags` loads runs, checks their integrity (:mod:`.integrity`), computes their
+KPIs, writes ``kpis.csv``, ``kpis.md``, ``integrity.csv``, the figures and ``report.md``
+into one folder and returns the KPIs and the integrity of each run. Every file is written
+to a temporary name and renamed, so a failed write never leaves half a file.
 """
 from __future__ import annotations
 
 import csv
 import io
 import math
-import os
 import warnings
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Sequence
 
+from quarter_car_sim.cli import write_text_atomically
+
 from .figures import psd_figure, time_series_figures
+from .integrity import RunIntegrity, check_integrity
 from .kpis import RunKpis, Window, compute_kpis
 from .run_data import RunData, load_run
 
@@ -83,10 +87,53 @@ def format_window(window_s: Window) -> str:
     return f"t <= {end:g} s" if end is not None else "the whole run"
 
 
-def _write_text(path: Path, text: str) -> None:
-    temporary = path.with_name(f".{path.name}.tmp")
-    temporary.write_text(text, encoding="utf-8")
-    os.replace(temporary, path)
+# (field, column header) of the integrity tables; the CSV has every field of RunIntegrity.
+INTEGRITY_COLUMNS = (
+    ("mode", "mode"), ("samples", "samples"), ("first_sequence", "first"), ("last_sequence", "last"),
+    ("missing", "missing"), ("duplicates", "duplicates"), ("backward_jumps", "back"),
+    ("lockstep_timeouts", "timeouts"), ("commands", "commands"), ("unanswered_measurements", "unanswered"),
+    ("repeated_answers", "repeated"), ("orphan_commands", "orphans"),
+)
+_INTEGRITY_CSV_SKIP = ("path", "label", "gap_ranges", "bag_problems", "reasons", "foreign_signs")
+
+
+def _integrity_rows(checks: Sequence[RunIntegrity]) -> tuple[list[str], list[list[str]]]:
+    header = ["run", *(c[1] for c in INTEGRITY_COLUMNS), "verdict"]
+    rows = [[c.label, *(str(getattr(c, f) or "-") if f == "mode" else str(getattr(c, f)) for f, _ in INTEGRITY_COLUMNS),
+             "complete" if c.complete else "INCOMPLETE"] for c in checks]
+    return header, rows
+
+
+def integrity_table_text(checks: Sequence[RunIntegrity]) -> str:
+    """A fixed-width integrity table for a terminal, then one line per incomplete run."""
+    header, rows = _integrity_rows(checks)
+    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(header)]
+    lines = ["  ".join(h.ljust(w) for h, w in zip(header, widths))]
+    lines += ["  ".join(cell.ljust(w) for cell, w in zip(r, widths)) for r in rows]
+    lines += [f"{c.label}: {c.verdict}" for c in checks if not c.complete]
+    return "\n".join(lines)
+
+
+def integrity_table_markdown(checks: Sequence[RunIntegrity]) -> str:
+    """One row per run (Markdown), then the verdict of each run."""
+    header, rows = _integrity_rows(checks)
+    lines = ["| " + " | ".join(header) + " |", "|---|" + "---:|" * len(INTEGRITY_COLUMNS) + "---|"]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    lines += [""] + [f"- {c.label} ({c.path.name}): {c.verdict}" for c in checks]
+    return "\n".join(lines) + "\n"
+
+
+def integrity_table_csv(checks: Sequence[RunIntegrity]) -> str:
+    """Every count of every run, the gap ranges, the verdict and its reasons (CSV)."""
+    names = [f.name for f in fields(RunIntegrity) if f.name not in _INTEGRITY_CSV_SKIP]
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(["label", "file", "complete", *names, "gap_ranges", "foreign_publisher", "verdict"])
+    for c in checks:
+        ranges = " ".join(f"{a}-{b}" for a, b in c.gap_ranges)
+        writer.writerow([c.label, c.path.name, c.complete, *(getattr(c, n) for n in names), ranges,
+                         c.foreign_publisher, c.verdict])
+    return out.getvalue()
 
 
 @dataclass
@@ -99,16 +146,32 @@ class AnalysisResult:
     errors: list[str] = field(default_factory=list)
     files: list[Path] = field(default_factory=list)
     window_s: Window | None = None
+    integrity: list[RunIntegrity] = field(default_factory=list)
+
+    @property
+    def incomplete(self) -> list[RunIntegrity]:
+        """The runs whose bag does not hold the whole run (see :mod:`.integrity`)."""
+        return [c for c in self.integrity if not c.complete]
 
 
 def analyze_bags(paths: Sequence[str | Path], output_dir: str | Path, labels: Sequence[str] | None = None, *,
                  step_time_s: float | None = None, settling_fraction: float = 0.05,
-                 figures: bool = True, window_s: Window | None = None) -> AnalysisResult:
+                 figures: bool = True, window_s: Window | None = None,
+                 expected_duration_s: float | None = None) -> AnalysisResult:
     """Analyze bags into ``output_dir`` (created). A bag that cannot be read is reported in
     ``errors`` and skipped; damaged bags are used as far as they are readable, with a note.
 
-    ``window_s = (t0, t1)`` takes the KPIs over ``t0 <= t <= t1`` only (see
-    :func:`.kpis.compute_kpis`); the figures still show the whole runs."""
+    Every run's integrity is checked (``result.integrity``, ``integrity.csv``, a section
+    of ``report.md``); an incomplete run is still analysed: the caller decides what that
+    means (``analyze`` exits 1). ``expected_duration_s`` [s]: a run ending earlier is
+    incomplete. ``window_s = (t0, t1)`` takes the KPIs over ``t0 <= t <= t1`` only (see
+    :func:`.kpis.compute_kpis`); the figures still show the whole runs.
+
+    Raises
+    ------
+    OSError
+        When the output cannot be written (no half-written file is left).
+    """
     output = Path(output_dir)
     if labels is not None and len(labels) != len(paths):
         raise ValueError(f"{len(labels)} labels for {len(paths)} bags")
@@ -130,6 +193,7 @@ def analyze_bags(paths: Sequence[str | Path], output_dir: str | Path, labels: Se
         used_labels.add(run.label)
         result.runs.append(run)
         result.kpis.append(kpis)
+        result.integrity.append(check_integrity(run, expected_duration_s=expected_duration_s))
     if not result.runs:
         return result
     output.mkdir(parents=True, exist_ok=True)
@@ -137,8 +201,9 @@ def analyze_bags(paths: Sequence[str | Path], output_dir: str | Path, labels: Se
         result.files += time_series_figures(result.runs, output, event_time_s=result.kpis[0].step_time_s)
         result.files.append(psd_figure(result.runs, output))
     for name, text in (("kpis.csv", kpi_table_csv(result.kpis)), ("kpis.md", kpi_table_markdown(result.kpis)),
+                       ("integrity.csv", integrity_table_csv(result.integrity)),
                        ("report.md", _report_markdown(result))):
-        _write_text(output / name, text)
+        write_text_atomically(output / name, text)
         result.files.append(output / name)
     return result
 
@@ -150,7 +215,13 @@ def _report_markdown(result: AnalysisResult) -> str:
     for run, k in zip(result.runs, result.kpis):
         lines.append(f"| {run.label} | {run.path.name} | {run.strategy or '-'} | {run.controller_file or '-'} | "
                      f"{run.backend or '-'} | {k.samples} | {k.duration_s:.3f} | {_cell(k.step_time_s, 1, '{:.3f}')} |")
-    lines += ["", "## KPIs", ""]
+    lines += ["", "## Run integrity", ""]
+    if result.incomplete:
+        lines += [f"**{len(result.incomplete)} of {len(result.integrity)} runs incomplete: their KPIs are not "
+                  "those of the whole run.**", ""]
+    lines += [integrity_table_markdown(result.integrity),
+              "Counts: docs/recording-analysis.md (Run integrity); every field in integrity.csv.", ""]
+    lines += ["## KPIs", ""]
     if result.window_s is not None and result.window_s != (None, None):
         lines += [f"Over the window {format_window(result.window_s)} of each run (a_w: Wk-weighted over the "
                   "whole run, RMS over the window).", ""]

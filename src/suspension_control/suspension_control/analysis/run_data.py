@@ -3,11 +3,14 @@
 Topics are found by message type (``suspension_msgs/msg/PlantMeasurement``,
 ``ForceCommand``, ``ControllerStatus``), so bags with remapped topic names work; when a
 type appears on several topics the default name wins. The time axis is the measurement
-header stamp (simulation time in lockstep runs). Plain Python, no ROS import.
+header stamp (simulation time in lockstep runs). The streams as recorded (file order,
+duplicates kept, the publishers listed in the bag) stay in :attr:`RunData.recorded` for the
+integrity check (:mod:`.integrity`). Plain Python, no ROS import.
 """
 from __future__ import annotations
 
 import warnings
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -20,7 +23,10 @@ COMMAND_TYPE = "suspension_msgs/msg/ForceCommand"
 STATUS_TYPE = "suspension_msgs/msg/ControllerStatus"
 DEFAULT_TOPICS = {MEASUREMENT_TYPE: "/suspension/measurement", COMMAND_TYPE: "/suspension/force_command",
                   STATUS_TYPE: "/suspension/controller_status"}
+# PlantMeasurement.FLAG_* (src/suspension_msgs/msg/PlantMeasurement.msg)
+FLAG_FAILSAFE_ACTIVE = 1
 FLAG_END_STOP = 8
+FLAG_LOCKSTEP_TIMEOUT = 16
 _MEASUREMENT_FIELDS = ("deflection_m", "deflection_rate_m_s", "sprung_accel_m_s2", "sprung_height_m",
                        "unsprung_height_m", "road_height_m", "tire_force_n", "applied_force_n",
                        "travel_min_m", "travel_max_m")
@@ -28,6 +34,33 @@ _MEASUREMENT_FIELDS = ("deflection_m", "deflection_rate_m_s", "sprung_accel_m_s2
 
 class RunDataError(ValueError):
     """A bag does not hold what a run needs (the message names the file and topic)."""
+
+
+@dataclass
+class RecordedStreams:
+    """What the bag holds of a run as recorded: file (receive) order, duplicates kept.
+
+    Sequence numbers are ``uint64`` as in the messages (a wild 2**64 - 1 fits).
+    """
+
+    measurement_topic: str
+    #: ``PlantMeasurement.sequence``, ``flags`` and a CRC-32 of the serialized message,
+    #: per message in file order (the CRC tells a repeated message from a different one).
+    measurement_sequence: np.ndarray
+    measurement_flags: np.ndarray
+    measurement_crc: np.ndarray
+    #: The offered QoS profiles the bag lists per topic: one per publisher at recording start.
+    measurement_publishers: int = 0
+    command_topic: str = ""
+    #: ``ForceCommand.measurement_sequence`` per command in file order.
+    command_sequence: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.uint64))
+    command_publishers: int = 0
+    status_topic: str = ""
+    #: ``ControllerStatus.mode`` and ``updates`` per status message in file order.
+    status_modes: list[str] = field(default_factory=list)
+    status_updates: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.uint64))
+    #: What the reader could not read of the file (empty for an intact bag).
+    bag_problems: list[str] = field(default_factory=list)
 
 
 @dataclass
@@ -51,6 +84,7 @@ class RunData:
     controller_file: str = ""
     backend: str = ""
     warnings: list[str] = field(default_factory=list)
+    recorded: RecordedStreams | None = None
 
     def __getattr__(self, name: str) -> np.ndarray:
         signals = self.__dict__.get("signals", {})
@@ -131,11 +165,12 @@ def load_run(path: str | Path, label: str | None = None, *, measurement_topic: s
     if not decoder.can_decode(m_topic):
         raise RunDataError(f"{path}: cannot decode {m_topic}: {decoder.unsupported.get(m_topic)}")
 
-    measurements = [decoder.decode(m) for m in bag.messages if m.topic == m_topic]
+    raw_measurements = bag.topic_messages(m_topic)
+    measurements = [decoder.decode(m) for m in raw_measurements]
     if not measurements:
         raise RunDataError(f"{path}: topic {m_topic} has no messages")
     time_s = np.array([_stamp(m) for m in measurements])
-    sequence = np.array([m.sequence for m in measurements], dtype=np.int64)
+    sequence = np.array([m.sequence for m in measurements], dtype=np.uint64)
     signals = {name: np.array([getattr(m, name) for m in measurements], dtype=float) for name in _MEASUREMENT_FIELDS}
     contact = np.array([bool(m.wheel_in_contact) for m in measurements])
     flags = np.array([int(m.flags) for m in measurements], dtype=np.int64)
@@ -146,8 +181,15 @@ def load_run(path: str | Path, label: str | None = None, *, measurement_topic: s
         notes.append(f"{order.size - keep.size} duplicate measurement samples dropped")
     run = RunData(path, "", time_s[keep], sequence[keep], {k: v[keep] for k, v in signals.items()},
                   contact[keep], flags[keep], backend=str(measurements[0].header.frame_id))
+    recorded = RecordedStreams(
+        m_topic, sequence, flags, np.array([zlib.crc32(m.data) for m in raw_measurements], dtype=np.uint32),
+        len(bag.topics[m_topic].offered_qos), bag_problems=list(bag.problems))
+    run.recorded = recorded
     if c_topic and decoder.can_decode(c_topic):
         commands = [decoder.decode(m) for m in bag.messages if m.topic == c_topic]
+        recorded.command_topic = c_topic
+        recorded.command_publishers = len(bag.topics[c_topic].offered_qos)
+        recorded.command_sequence = np.array([c.measurement_sequence for c in commands], dtype=np.uint64)
         if commands:
             t = np.array([_stamp(c) for c in commands])
             order = np.argsort(t, kind="stable")
@@ -156,6 +198,9 @@ def load_run(path: str | Path, label: str | None = None, *, measurement_topic: s
             run.command_rho = np.array([c.rho for c in commands], dtype=float)[order]
     if s_topic and decoder.can_decode(s_topic):
         statuses = [decoder.decode(m) for m in bag.messages if m.topic == s_topic]
+        recorded.status_topic = s_topic
+        recorded.status_modes = [str(s.mode) for s in statuses]
+        recorded.status_updates = np.array([s.updates for s in statuses], dtype=np.uint64)
         if statuses:
             run.strategy = str(statuses[-1].strategy)
             run.controller_file = str(statuses[-1].controller_file)
@@ -164,4 +209,4 @@ def load_run(path: str | Path, label: str | None = None, *, measurement_topic: s
     return run
 
 
-__all__ = ["BagReadError", "RunData", "RunDataError", "load_run"]
+__all__ = ["BagReadError", "RecordedStreams", "RunData", "RunDataError", "load_run"]

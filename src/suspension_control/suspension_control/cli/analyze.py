@@ -1,19 +1,34 @@
 """``ros2 run suspension_control analyze a.mcap [b.mcap ...]``: compare recorded runs.
 
-Writes PNG figures, kpis.csv, kpis.md and report.md into ``--output`` and prints the KPI
-table. ``--window T0:T1`` takes the KPIs over ``T0 <= t <= T1`` seconds only (either side
-may be left out: ``0:9``, ``10:``, ``:5``). Exit status: 0 when every bag was analysed,
-1 when some could not be read (the others are still analysed), 2 when none could.
+Checks every run's integrity (sequence gaps, duplicates, backward jumps, lockstep
+timeouts, unanswered or repeated commands, foreign publishers), writes PNG figures,
+kpis.csv, kpis.md, integrity.csv and report.md into ``--output`` and prints the KPI and
+integrity tables. ``--window T0:T1`` takes the KPIs over ``T0 <= t <= T1`` seconds only
+(either side may be left out: ``0:9``, ``10:``, ``:5``).
+
+Exit status (src/quarter_car_sim/quarter_car_sim/cli.py): 0 every bag analysed and every
+run complete; 1 a run is incomplete (one line per run on stderr naming the bag and what
+was lost; ``--allow-incomplete`` makes these warnings and exits 0), some bags could not be
+analysed (the others are), or the report could not be written; 2 bad input, nothing done
+(a bag missing, unreadable or not MCAP, an output folder that cannot be written, a bad
+option, or no bag could be analysed).
 """
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import warnings
+from pathlib import Path
 from typing import Sequence
 
-from suspension_control.analysis import analyze_bags, kpi_table_text
+from quarter_car_sim.cli import (EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, check_input_file, check_output_dir,
+                                 print_error)
+from suspension_control.analysis import analyze_bags, integrity_table_text, kpi_table_text
 from suspension_control.analysis.kpis import Window, check_window
+from suspension_control.recording.reader import MAGIC
+
+PROG = "analyze"
 
 
 def parse_window(text: str) -> Window:
@@ -40,7 +55,7 @@ def parse_window(text: str) -> Window:
 
 def build_parser() -> argparse.ArgumentParser:
     """The command-line options."""
-    parser = argparse.ArgumentParser(prog="analyze", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n")[0])
     parser.add_argument("bags", nargs="+", help="MCAP files of the runs to compare")
     parser.add_argument("--output", "-o", default="analysis", help="output folder (default: ./analysis)")
     parser.add_argument("--labels", nargs="+", help="one label per bag (default: strategy or file name)")
@@ -52,33 +67,85 @@ def build_parser() -> argparse.ArgumentParser:
                         help="KPIs over T0 <= t <= T1 seconds only, either side optional (e.g. 0:9, 10:); "
                              "figures show the whole runs")
     parser.add_argument("--no-figures", action="store_true", help="tables only")
+    parser.add_argument("--expect-duration", type=float, default=None, metavar="SECONDS",
+                        help="each run should reach this simulation time; one that ends earlier is incomplete")
+    parser.add_argument("--allow-incomplete", action="store_true",
+                        help="report incomplete runs as warnings and exit 0 (default: exit 1)")
     return parser
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point."""
-    args = build_parser().parse_args(argv)
+def check_bag_file(path: str) -> Path:
+    """Refuse a bag that is missing, not a regular readable file, empty or not MCAP (:class:`UsageError`)."""
+    target = check_input_file(path, "bag")
+    try:
+        with open(target, "rb") as handle:
+            head = handle.read(len(MAGIC))
+    except OSError as exc:
+        raise UsageError(f"bag {target}: cannot read: {exc.strerror or exc}") from None
+    if not head:
+        raise UsageError(f"bag {target}: file is empty")
+    if head != MAGIC:
+        raise UsageError(f"bag {target}: not an MCAP file (bad magic)")
+    return target
+
+
+def check_arguments(args: argparse.Namespace) -> None:
+    """Every refusal that needs no bag read (:class:`UsageError`), bags and output folder last."""
     if args.labels and len(args.labels) != len(args.bags):
-        print(f"analyze: error: {len(args.labels)} labels for {len(args.bags)} bags", file=sys.stderr)
-        return 2
+        raise UsageError(f"--labels: {len(args.labels)} labels for {len(args.bags)} bags")
     if not 0.0 < args.settling_fraction < 1.0:
-        print("analyze: error: --settling-fraction must be in (0, 1)", file=sys.stderr)
-        return 2
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        result = analyze_bags(args.bags, args.output, args.labels, step_time_s=args.step_time,
-                              settling_fraction=args.settling_fraction, figures=not args.no_figures,
-                              window_s=args.window)
+        raise UsageError(f"--settling-fraction: must be in (0, 1), got {args.settling_fraction:g}")
+    if args.expect_duration is not None and not (math.isfinite(args.expect_duration) and args.expect_duration > 0):
+        raise UsageError(f"--expect-duration: must be a positive number of seconds, got {args.expect_duration:g}")
+    for bag in args.bags:
+        check_bag_file(bag)
+    check_output_dir(args.output)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; returns the exit status."""
+    args = build_parser().parse_args(argv)
+    output = Path(args.output)
+    existed = output.exists()
+    try:
+        check_arguments(args)
+    except UsageError as exc:
+        print_error(PROG, exc)
+        return EXIT_USAGE
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            result = analyze_bags(args.bags, output, args.labels, step_time_s=args.step_time,
+                                  settling_fraction=args.settling_fraction, figures=not args.no_figures,
+                                  window_s=args.window, expected_duration_s=args.expect_duration)
+    except OSError as exc:  # the folder was writable at the check; a full disk, for example
+        print_error(PROG, f"output folder {output}: cannot write {exc.filename or ''}: {exc.strerror or exc}")
+        return EXIT_FAILURE
     for run in result.runs:
         for note in run.warnings:
-            print(f"analyze: warning: {run.label}: {note}", file=sys.stderr)
+            print(f"{PROG}: warning: {run.label}: {note}", file=sys.stderr)
     for error in result.errors:
-        print(f"analyze: error: {error}", file=sys.stderr)
+        print_error(PROG, error)
     if not result.runs:
-        return 2
+        if not existed:  # created by the check, nothing written: leave no trace
+            try:
+                output.rmdir()
+            except OSError:
+                pass
+        return EXIT_USAGE
     print(kpi_table_text(result.kpis))
+    print("\nrun integrity:")
+    print(integrity_table_text(result.integrity))
     print(f"\nreport: {result.output_dir / 'report.md'}")
-    return 1 if result.errors else 0
+    for check in result.incomplete:
+        text = f"{check.path}: incomplete run ({check.label}): {'; '.join(check.reasons)}"
+        if args.allow_incomplete:
+            print(f"{PROG}: warning: {text}", file=sys.stderr)
+        else:
+            print_error(PROG, text)
+    if result.errors or (result.incomplete and not args.allow_incomplete):
+        return EXIT_FAILURE
+    return EXIT_OK
 
 
 if __name__ == "__main__":
