@@ -26,6 +26,7 @@ setup(
             "criterion = suspension_control.cli.criterion:main",
             "demo = suspension_control.cli.demo:main",
             "responder = suspension_control.nodes.responder:main",
+            "bag = suspension_control.cli.bag:main",
         ],
     },
 )

@@ -40,3 +40,39 @@ def write_test_bag(path: Path, count: int = 500, **options: object) -> list[tupl
         for topic, data, log_ns, _ in messages:
             bag.write(topic, data, log_ns)
     return messages
+
+
+def fill_bag(path: str, count: int, limit_after_flush: int = 0, **options: object) -> None:
+    """Child-process entry (run under an RLIMIT_FSIZE): write ``count`` steps of the test
+    messages with BagWriter, print a JSON line of what happened.
+
+    ``limit_after_flush`` > 0: write and flush everything first, then lower the file size
+    limit to the file's size plus this many bytes and close (the close must then drop chunks).
+    """
+    import json
+    import resource
+
+    from suspension_control.recording import BagWriteError, BagWriteFailed
+
+    result: dict[str, object] = {"failed": False}
+    try:
+        bag = BagWriter(path, **options)  # type: ignore[arg-type]
+    except BagWriteError as exc:
+        print(json.dumps({"create_error": str(exc)}), flush=True)
+        return
+    try:
+        for topic, type_name in (MEASUREMENT, COMMAND, STATUS):
+            bag.add_topic(topic, type_name, [QosProfile(depth=100)])
+        for topic, data, log_ns, _ in make_messages(count):
+            bag.write(topic, data, log_ns)
+        if limit_after_flush:
+            bag.flush()
+            size = Path(path).stat().st_size
+            resource.setrlimit(resource.RLIMIT_FSIZE, (size + limit_after_flush, resource.RLIM_INFINITY))
+        bag.close()
+    except BagWriteFailed as exc:
+        result = {"failed": True, "message": str(exc), "accepted": exc.accepted, "kept": exc.kept,
+                  "removed": exc.removed}
+    summary = bag.close()
+    result["summary_count"] = summary.message_count
+    print(json.dumps(result), flush=True)

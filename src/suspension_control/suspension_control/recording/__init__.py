@@ -1,7 +1,8 @@
 """MCAP recording core: write and read ROS 2 bags as rosbag2 does, without ROS.
 
 - :class:`BagWriter` writes serialized (CDR) messages to MCAP (profile ros2, full
-  ros2msg schemas, QoS and type hashes, zstd chunks, statistics, rosbag2 metadata).
+  ros2msg schemas, QoS and type hashes, zstd chunks, statistics, rosbag2 metadata); a
+  failed write (full disk) closes the file valid and raises :class:`BagWriteFailed`.
 - :func:`read_bag` reads a bag, also a damaged one (with a :class:`BagDamagedWarning`
   that says what was lost); :func:`recover_bag` rewrites a damaged bag complete.
 - :class:`MessageDecoder` decodes messages from the schemas embedded in the file.
@@ -12,11 +13,13 @@ from .definitions import MessageDefinition, UnknownMessageTypeError, lookup_defi
 from .qos import QosProfile, qos_profiles_from_yaml, qos_profiles_to_yaml
 from .reader import (Bag, BagDamagedWarning, BagReadError, MessageDecoder, RawMessage, TopicInfo, read_bag,
                      recover_bag)
-from .writer import BagSummary, BagWriteError, BagWriter, header_stamp_ns, write_bag
+from .writer import (BagSummary, BagWriteError, BagWriteFailed, BagWriter, describe_write_error, header_stamp_ns,
+                     write_bag)
 
 __all__ = [
-    "Bag", "BagDamagedWarning", "BagReadError", "BagSummary", "BagWriteError", "BagWriter",
+    "Bag", "BagDamagedWarning", "BagReadError", "BagSummary", "BagWriteError", "BagWriteFailed", "BagWriter",
     "MessageDecoder", "MessageDefinition", "QosProfile", "RawMessage", "TopicInfo",
-    "UnknownMessageTypeError", "header_stamp_ns", "lookup_definition", "normalize_type_name",
+    "UnknownMessageTypeError", "describe_write_error", "header_stamp_ns", "lookup_definition",
+    "normalize_type_name",
     "qos_profiles_from_yaml", "qos_profiles_to_yaml", "read_bag", "recover_bag", "write_bag",
 ]

@@ -81,6 +81,13 @@ class Bag:
         What could not be read (empty for an intact file).
     statistics_message_count : int or None
         The message count the file's statistics claim, when it has them.
+    has_summary : bool
+        True when the file ends with a footer that points to a summary with statistics
+        (what rosbags and rosbag2 need to open it).
+    chunk_compression : dict[str, int]
+        Chunks read, by compression (``zstd``, ``lz4``, ``none``).
+    start_time_ns, end_time_ns : int
+        First and last log time of the readable messages (0 when there are none).
     """
 
     path: Path
@@ -92,6 +99,15 @@ class Bag:
     complete: bool = False
     problems: list[str] = field(default_factory=list)
     statistics_message_count: int | None = None
+    has_summary: bool = False
+    chunk_compression: dict[str, int] = field(default_factory=dict)
+    start_time_ns: int = 0
+    end_time_ns: int = 0
+
+    @property
+    def message_count(self) -> int:
+        """Readable messages of all topics (also those not kept in ``messages``)."""
+        return sum(t.message_count for t in self.topics.values())
 
     def topic_messages(self, topic: str) -> list[RawMessage]:
         """The messages of one topic, in file order."""
@@ -122,6 +138,7 @@ class _Scanner:
         self.channel_topic: dict[int, str] = {}
         self.unknown_channels: dict[int, int] = {}
         self.footer_seen = False
+        self.first_message = True
 
     def problem(self, text: str) -> None:
         self.bag.problems.append(text)
@@ -161,11 +178,19 @@ class _Scanner:
             self.unknown_channels[message.channel_id] = self.unknown_channels.get(message.channel_id, 0) + 1
             return
         self.bag.topics[topic].message_count += 1
+        log_time = message.log_time
+        if self.first_message or log_time < self.bag.start_time_ns:
+            self.bag.start_time_ns = log_time
+        if log_time > self.bag.end_time_ns:
+            self.bag.end_time_ns = log_time
+        self.first_message = False
         if self.wanted is None or topic in self.wanted:
             self.bag.messages.append(RawMessage(topic, message.log_time, message.publish_time,
                                                 message.sequence, bytes(message.data)))
 
     def chunk(self, chunk: Chunk, offset: int) -> None:
+        name = chunk.compression or "none"
+        self.bag.chunk_compression[name] = self.bag.chunk_compression.get(name, 0) + 1
         try:
             if chunk.compression == "zstd":
                 import zstandard
@@ -252,6 +277,8 @@ class _Scanner:
                     self.bag.statistics_message_count = _parse(Statistics, body).message_count
                 elif opcode == Opcode.FOOTER:
                     self.footer_seen = True
+                    (summary_start,) = struct.unpack_from("<Q", body, 0)
+                    self.bag.has_summary = summary_start != 0 and self.bag.statistics_message_count is not None
                     if buf[pos:pos + 8] != MAGIC:
                         self.problem(f"footer at byte {start} is not followed by the end magic")
                     break
@@ -321,33 +348,54 @@ def recover_bag(source: str | Path, destination: str | Path, *, overwrite: bool 
 
     The output gets the same topics, schemas, QoS and messages (every complete chunk of the
     source) and a fresh summary, footer and rosbag2 metadata, so that rosbag2, rosbags
-    and Foxglove open it. Written to a temporary name, then renamed.
+    and Foxglove open it. It is written to a temporary file in the destination's folder
+    and renamed only when complete: ``destination`` is either absent or whole, never half
+    written. The source is only read. Returns what was read from the source (its
+    ``problems`` say what was lost).
+
+    Raises
+    ------
+    BagReadError
+        The source is unreadable, the destination is the source, or the destination
+        exists and ``overwrite`` is False.
+    BagWriteError
+        Writing the destination failed (e.g. :class:`~.writer.BagWriteFailed` for a full
+        disk); no destination file is left behind.
     """
+    import os
+    import secrets
+
     from .writer import BagWriter  # the writer imports this module's siblings only
 
-    bag = read_bag(source)
-    destination = Path(destination)
+    source, destination = Path(source), Path(destination)
+    if source.exists() and destination.exists() and os.path.samefile(source, destination):
+        raise BagReadError(f"{destination}: is the file being recovered (give another output file)")
     if destination.exists() and not overwrite:
         raise BagReadError(f"{destination}: file exists (pass overwrite=True to replace it)")
-    temporary = destination.with_name(destination.name + ".partial")
-    writer = BagWriter(temporary, overwrite=True, flush_interval_s=0)
+    bag = read_bag(source)
+    # A fresh name in the destination's folder (so that the rename is atomic), created
+    # exclusively by the writer.
+    temporary = destination.with_name(f".{destination.name}.{secrets.token_hex(4)}.partial")
+    writer = BagWriter(temporary, flush_interval_s=0)
     try:
-        for topic in bag.topics.values():
-            if not topic.type_name:
-                continue
-            header_first = _header_first(topic.schema_text)
-            writer.add_topic(topic.name, topic.type_name, topic.offered_qos,
-                             MessageDefinition(normalize_type_name(topic.type_name), topic.schema_text,
-                                               topic.type_hash, header_first))
-        for message in bag.messages:
-            if message.topic in writer.topics:
-                writer.write(message.topic, message.data, message.log_time_ns, message.publish_time_ns)
-        writer.close({"recovered_from": str(source)})
-    except BaseException:
-        writer.close()
+        try:
+            for topic in bag.topics.values():
+                if not topic.type_name:
+                    continue
+                header_first = _header_first(topic.schema_text)
+                writer.add_topic(topic.name, topic.type_name, topic.offered_qos,
+                                 MessageDefinition(normalize_type_name(topic.type_name), topic.schema_text,
+                                                   topic.type_hash, header_first))
+            for message in bag.messages:
+                if message.topic in writer.topics:
+                    writer.write(message.topic, message.data, message.log_time_ns, message.publish_time_ns)
+        finally:
+            writer.close({"recovered_from": str(source)})
+        if destination.exists() and not overwrite:  # appeared while we wrote: still never replaced
+            raise BagReadError(f"{destination}: file exists (pass overwrite=True to replace it)")
+        temporary.replace(destination)
+    finally:
         temporary.unlink(missing_ok=True)
-        raise
-    temporary.replace(destination)
     return bag
 
 

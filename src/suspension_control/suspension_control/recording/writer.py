@@ -15,10 +15,13 @@ killed hard (SIGKILL, power cut of the process) then leaves a file whose complet
 chunks are readable (:func:`suspension_control.recording.reader.read_bag` reads it,
 with a warning; :func:`~suspension_control.recording.reader.recover_bag` rewrites it
 complete). The open chunk is closed at least every ``flush_interval_s``, so a hard kill
-loses at most that much data. Plain Python, no ROS import.
+loses at most that much data. A write that fails (disk full, file size limit, I/O
+error) closes the file valid with the chunks that reached it and raises
+:class:`BagWriteFailed` (:mod:`.mcap_file` says how). Plain Python, no ROS import.
 """
 from __future__ import annotations
 
+import errno
 import os
 import struct
 import threading
@@ -28,19 +31,50 @@ from pathlib import Path
 from typing import Iterable, Mapping, Sequence
 
 import yaml
-from mcap.writer import CompressionType, Writer
 
 from .definitions import MessageDefinition, lookup_definition, normalize_type_name
+from .mcap_file import COMPRESSIONS, CommittedContent, McapFile
 from .qos import QosProfile, qos_profiles_to_yaml
 
 ROS_DISTRO = "jazzy"
 ROSBAG2_METADATA_VERSION = 9
 LIBRARY = "suspension_control.recording"
-_COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
+# What a failed write means to the user, by errno.
+_WRITE_ERRORS = {errno.ENOSPC: "disk full", errno.EFBIG: "file size limit reached",
+                 errno.EDQUOT: "disk quota exceeded", errno.EIO: "I/O error", errno.EROFS: "file system read-only"}
 
 
 class BagWriteError(RuntimeError):
     """The bag cannot be created or written (the message names the file)."""
+
+
+def describe_write_error(error: OSError) -> str:
+    """``disk full (No space left on device)``, ``file size limit reached (File too large)``, ..."""
+    what = _WRITE_ERRORS.get(error.errno or 0, "write failed")
+    return f"{what} ({error.strerror or os.strerror(error.errno or 0) or error})"
+
+
+class BagWriteFailed(BagWriteError):
+    """A write to the file failed; the bag was closed valid with the messages that reached it.
+
+    Attributes
+    ----------
+    path : Path
+    error : OSError
+        The first failed write (``errno.ENOSPC`` for a full disk).
+    accepted : int
+        Messages the writer had accepted before the failure.
+    kept : int
+        Messages the closed file holds: the first ``kept`` of them, in order.
+    removed : bool
+        True when not even an empty bag fitted and the file was removed.
+    """
+
+    def __init__(self, path: Path, error: OSError, accepted: int, kept: int, removed: bool) -> None:
+        self.path, self.error, self.accepted, self.kept, self.removed = path, error, accepted, kept, removed
+        held = ("no room was left even for an empty bag; the file was removed" if removed
+                else f"the bag holds the first {kept}")
+        super().__init__(f"{path}: {describe_write_error(error)} after {accepted} messages; {held}")
 
 
 @dataclass
@@ -117,33 +151,31 @@ class BagWriter:
     def __init__(self, path: str | Path, *, overwrite: bool = False, compression: str = "zstd",
                  chunk_size_bytes: int = 1024 * 1024, flush_interval_s: float = 1.0) -> None:
         self.path = Path(path)
-        if compression not in _COMPRESSION:
-            raise ValueError(f"compression must be one of {sorted(_COMPRESSION)}, got '{compression}'")
+        if compression not in COMPRESSIONS:
+            raise ValueError(f"compression must be one of {sorted(COMPRESSIONS)}, got '{compression}'")
         if chunk_size_bytes < 1024:
             raise ValueError(f"chunk_size_bytes must be >= 1024, got {chunk_size_bytes}")
         if flush_interval_s < 0:
             raise ValueError(f"flush_interval_s must be >= 0, got {flush_interval_s}")
         if self.path.exists() and not overwrite:
             raise BagWriteError(f"{self.path}: file exists (pass overwrite=True to replace it)")
-        try:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._file = open(self.path, "wb")
-        except OSError as exc:
-            raise BagWriteError(f"{self.path}: cannot create: {exc.strerror or exc}") from exc
-        self._compression = compression
-        self._writer = Writer(self._file, chunk_size=chunk_size_bytes,
-                              compression=_COMPRESSION[compression])
-        self._writer.start(profile="ros2", library=LIBRARY)
         self._lock = threading.Lock()
         self._topics: dict[str, TopicRecord] = {}
         self._schema_ids: dict[str, int] = {}
+        self._custom_data: dict[str, str] = {}
         self._flush_interval_s = float(flush_interval_s)
         self._last_flush = time.monotonic()
-        self._pending = 0
         self._start_ns: int | None = None
         self._end_ns = 0
-        self._closed = False
-        self._file.flush()
+        self.failure: BagWriteFailed | None = None
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._file = McapFile(self.path, self._metadata_records, overwrite=overwrite,
+                                  chunk_size_bytes=chunk_size_bytes, compression=compression, library=LIBRARY)
+        except FileExistsError:
+            raise BagWriteError(f"{self.path}: file exists (pass overwrite=True to replace it)") from None
+        except OSError as exc:
+            raise BagWriteError(f"{self.path}: cannot create: {exc.strerror or exc}") from exc
 
     # -- topics -------------------------------------------------------------------
     @property
@@ -183,10 +215,10 @@ class BagWriter:
                 return existing
             schema_id = self._schema_ids.get(full)
             if schema_id is None:
-                schema_id = self._writer.register_schema(full, "ros2msg", definition.text.encode("utf-8"))
+                schema_id = self._file.register_schema(full, "ros2msg", definition.text.encode("utf-8"))
                 self._schema_ids[full] = schema_id
             qos = list(offered_qos or [])
-            channel_id = self._writer.register_channel(
+            channel_id = self._file.register_channel(
                 name, "cdr", schema_id,
                 {"offered_qos_profiles": qos_profiles_to_yaml(qos), "topic_type_hash": definition.type_hash})
             record = TopicRecord(name, definition, qos, channel_id)
@@ -209,6 +241,14 @@ class BagWriter:
         publish_time_ns : int, optional
             Publication time; by default the header stamp when the type starts with a
             std_msgs/Header, otherwise ``log_time_ns``.
+
+        Raises
+        ------
+        BagWriteFailed
+            Writing the chunk this message completed failed; the bag is closed (valid,
+            with the messages of the chunks written before) and takes no more messages.
+        BagWriteError
+            Unknown topic, or the bag is closed.
         """
         with self._lock:
             self._check_open()
@@ -218,13 +258,15 @@ class BagWriter:
             if publish_time_ns is None:
                 stamp = header_stamp_ns(data) if record.definition.header_first else None
                 publish_time_ns = log_time_ns if stamp is None or stamp < 0 else stamp
-            self._writer.add_message(record.channel_id, log_time=int(log_time_ns), data=bytes(data),
-                                     publish_time=int(publish_time_ns), sequence=record.message_count)
+            try:
+                self._file.add_message(record.channel_id, int(log_time_ns), int(publish_time_ns),
+                                       record.message_count, bytes(data))
+            except OSError as exc:
+                raise self._failed(exc) from None
             record.message_count += 1
             if self._start_ns is None or log_time_ns < self._start_ns:
                 self._start_ns = int(log_time_ns)
             self._end_ns = max(self._end_ns, int(log_time_ns))
-            self._pending += 1
             self._flush_if_due_locked()
 
     @property
@@ -240,60 +282,88 @@ class BagWriter:
             self._flush_interval_s = float(value)
 
     def flush_if_due(self) -> None:
-        """Close the open chunk if ``flush_interval_s`` has passed (call it when idle)."""
+        """Close the open chunk if ``flush_interval_s`` has passed (call it when idle).
+
+        Raises :class:`BagWriteFailed` when writing it fails (the bag is then closed)."""
         with self._lock:
-            if not self._closed:
+            if not self._file.closed:
                 self._flush_if_due_locked()
 
     def flush(self) -> None:
-        """Close the open chunk now and push everything to the operating system."""
+        """Close the open chunk now and write it to the file (:class:`BagWriteFailed` as above)."""
         with self._lock:
-            if not self._closed:
+            if not self._file.closed:
                 self._flush_locked()
 
     def _flush_if_due_locked(self) -> None:
-        if self._flush_interval_s > 0 and self._pending \
+        if self._flush_interval_s > 0 and self._file.pending_messages \
                 and time.monotonic() - self._last_flush >= self._flush_interval_s:
             self._flush_locked()
 
     def _flush_locked(self) -> None:
-        self._writer.flush()
-        self._pending = 0
+        try:
+            self._file.flush()
+        except OSError as exc:
+            raise self._failed(exc) from None
         self._last_flush = time.monotonic()
+
+    def _failed(self, error: OSError) -> BagWriteFailed:
+        """The failure of a write (the file has closed itself valid), remembered and returned."""
+        accepted = sum(t.message_count for t in self._topics.values())
+        self.failure = BagWriteFailed(self.path, error, accepted, self._file.content().message_count,
+                                      self._file.removed)
+        return self.failure
+
+    @property
+    def closed(self) -> bool:
+        """True once the bag is closed (by :meth:`close` or after a failed write)."""
+        return self._file.closed
 
     # -- closing ------------------------------------------------------------------
     def summary(self) -> BagSummary:
-        """Messages per topic and time span so far."""
+        """Messages per topic and time span: accepted so far, or, once closed, what the file holds."""
         with self._lock:
+            return self._summary_locked()
+
+    def _summary_locked(self) -> BagSummary:
+        if not self._file.closed:
             return BagSummary(self.path, {n: t.message_count for n, t in self._topics.items()},
                               self._start_ns or 0, self._end_ns)
+        content = self._file.content()
+        counts = {n: content.message_counts.get(t.channel_id, 0) for n, t in self._topics.items()}
+        return BagSummary(self.path, counts, content.start_time_ns, content.end_time_ns)
 
     def close(self, custom_data: Mapping[str, str] | None = None) -> BagSummary:
-        """Write the rosbag2 metadata record, the summary and the footer; close the file.
+        """Write the open chunk, the rosbag2 metadata record, the summary and the footer; close the file.
 
-        Safe to call twice. ``custom_data`` goes into the metadata's ``custom_data``.
+        Safe to call twice, and after a failed write (then it returns what the file holds).
+        ``custom_data`` goes into the metadata's ``custom_data``.
+
+        Raises
+        ------
+        BagWriteFailed
+            When the last writes fail (the file is still closed valid, with fewer messages).
         """
         with self._lock:
-            if self._closed:
-                return BagSummary(self.path, {n: t.message_count for n, t in self._topics.items()},
-                                  self._start_ns or 0, self._end_ns)
-            self._writer.flush()
-            self._writer.add_metadata("rosbag2", {
-                "serialized_metadata": self._rosbag2_metadata_yaml(custom_data or {})})
-            self._writer.finish()
-            self._file.flush()
-            try:
-                os.fsync(self._file.fileno())
-            except OSError:
-                pass  # not every file system supports fsync; the data is written anyway
-            self._file.close()
-            self._closed = True
-        return self.summary()
+            if not self._file.closed:
+                self._custom_data.update({str(k): str(v) for k, v in (custom_data or {}).items()})
+                try:
+                    self._file.close()
+                except OSError as exc:
+                    raise self._failed(exc) from None
+            return self._summary_locked()
 
-    def _rosbag2_metadata_yaml(self, custom_data: Mapping[str, str]) -> str:
-        start = self._start_ns or 0
-        duration = max(0, self._end_ns - start)
-        count = sum(t.message_count for t in self._topics.values())
+    def _metadata_records(self, content: CommittedContent, error: OSError | None) -> dict[str, dict[str, str]]:
+        """The ``rosbag2`` metadata record, of what the file holds (called by the McapFile at close)."""
+        custom = dict(self._custom_data)
+        if error is not None:
+            custom["write_error"] = describe_write_error(error)
+        return {"rosbag2": {"serialized_metadata": self._rosbag2_metadata_yaml(content, custom)}}
+
+    def _rosbag2_metadata_yaml(self, content: CommittedContent, custom_data: Mapping[str, str]) -> str:
+        start = content.start_time_ns
+        duration = max(0, content.end_time_ns - start)
+        count = content.message_count
         topics = [{
             "topic_metadata": {
                 "name": t.name,
@@ -302,7 +372,7 @@ class BagWriter:
                 "offered_qos_profiles": [q.to_rosbag2() for q in t.offered_qos],
                 "type_description_hash": t.definition.type_hash,
             },
-            "message_count": t.message_count,
+            "message_count": content.message_counts.get(t.channel_id, 0),
         } for t in self._topics.values()]
         metadata = {
             "version": ROSBAG2_METADATA_VERSION,
@@ -322,7 +392,9 @@ class BagWriter:
         return yaml.safe_dump(metadata, default_flow_style=False, sort_keys=False)
 
     def _check_open(self) -> None:
-        if self._closed:
+        if self.failure is not None:
+            raise BagWriteError(f"{self.path}: bag is closed after a failed write ({self.failure})")
+        if self._file.closed:
             raise BagWriteError(f"{self.path}: bag is closed")
 
     def __enter__(self) -> "BagWriter":
