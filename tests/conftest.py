@@ -6,49 +6,20 @@ started by the tests inherit it.
 """
 from __future__ import annotations
 
-import atexit
 import os
-import random
-import time
 from pathlib import Path
 from typing import Callable, Iterator
 
 import pytest
 
-from suspension_control.experiment import ManagedProcess
+from suspension_control.experiment import ManagedProcess, claim_domain_id
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 CONFIG_DIR = REPO_ROOT / "config"
 
 
-_DOMAIN_LOCK = None  # held for the whole session: no other test session takes this domain
-
-
-def _pick_domain_id() -> int:
-    """A ROS domain no other test session on this machine holds (a lock file per domain).
-
-    Domain ids 1..100 keep Fast DDS's port arithmetic in range; 0 (the default) is avoided.
-    """
-    global _DOMAIN_LOCK
-    import fcntl
-
-    ids = list(range(1, 101))
-    random.Random(os.getpid() ^ time.time_ns()).shuffle(ids)
-    for domain_id in ids:
-        handle = open(f"/tmp/suspension-test-ros-domain-{domain_id}.lock", "w")
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            handle.close()
-            continue
-        _DOMAIN_LOCK = handle
-        atexit.register(handle.close)
-        return domain_id
-    raise RuntimeError("all ROS domains 1..100 are held by other test sessions")
-
-
 if "SUSPENSION_TEST_DOMAIN_ID" not in os.environ:
-    os.environ["SUSPENSION_TEST_DOMAIN_ID"] = str(_pick_domain_id())
+    os.environ["SUSPENSION_TEST_DOMAIN_ID"] = str(claim_domain_id())
 os.environ["ROS_DOMAIN_ID"] = os.environ["SUSPENSION_TEST_DOMAIN_ID"]
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.pop("ROS_LOCALHOST_ONLY", None)

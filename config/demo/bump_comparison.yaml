@@ -13,7 +13,8 @@ demo:
     executable: plant_node
     params_file: config/plant/plant_mujoco.yaml
     wait_for_subscribers: 2       # controller and recorder
-    overrides: {}
+    overrides:
+      recorder_window_steps: 500  # lockstep: never more than 500 steps ahead of the bag (no sample lost)
   recorder:
     package: suspension_control
     executable: recorder

@@ -28,7 +28,7 @@ def scenario_file(tmp_path: Path, duration: float = 0.6) -> Path:
 class Responder:
     """Answers each measurement from its subscription callback (lockstep partner)."""
 
-    def __init__(self, context, skip=(), nan_at=(), answer_until=None) -> None:
+    def __init__(self, context, skip=(), nan_at=(), answer_until=None, also_send=None) -> None:
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.node import Node
         from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -39,6 +39,7 @@ class Responder:
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
         self.skip, self.nan_at, self.answer_until = set(skip), set(nan_at), answer_until
+        self.also_send = dict(also_send or {})  # at step k, also send a command answering step also_send[k]
         self.measurements: list = []
         self._cmd_type = ForceCommand
         self._pub = self.node.create_publisher(ForceCommand, "/suspension/force_command", qos)
@@ -53,7 +54,18 @@ class Responder:
         cmd.header.stamp = msg.header.stamp
         cmd.measurement_sequence = k
         cmd.force_n = math.nan if k in self.nan_at else -DAMPING * msg.deflection_rate_m_s
+        if k in self.also_send:  # before the real answer, so that the plant sees it first
+            extra = self._cmd_type()
+            extra.measurement_sequence, extra.force_n = self.also_send[k], 2500.0
+            self._pub.publish(extra)
         self._pub.publish(cmd)
+
+    def spin_until(self, condition, proc, timeout: float = 60.0) -> None:
+        """Spin until ``condition()`` holds (the plant must still be running)."""
+        deadline = time.monotonic() + timeout
+        while not condition():
+            assert proc.proc.poll() is None and time.monotonic() < deadline, proc.output()
+            self.executor.spin_once(timeout_sec=0.01)
 
     def serve(self, proc, timeout: float = 60.0) -> int:
         """Spin until the plant process exits; return its exit code."""
@@ -75,8 +87,8 @@ def start_plant(start_process, config_dir: Path, scenario: Path, *overrides: str
     return start_process(argv, name="plant_node")
 
 
-def summary(output: str) -> dict[str, str]:
-    line = next(line for line in output.splitlines() if line.startswith("plant_node: done"))
+def summary(output: str, outcome: str = "done") -> dict[str, str]:
+    line = next(line for line in output.splitlines() if line.startswith(f"plant_node: {outcome}"))
     return dict(re.findall(r"(\w+)=(\S+)", line))
 
 
@@ -256,3 +268,101 @@ def test_unreadable_params_file_is_a_clean_error(start_process, tmp_path):
     output = plant.output()
     assert output.strip() == (f"plant_node: error: params file {tmp_path / 'missing.yaml'}: cannot read: "
                               "No such file or directory")   # one line, naming the file
+
+
+# --- faults mid-run (docs/reliability.md) ---------------------------------------------------
+
+@pytest.mark.slow
+def test_a_lost_lockstep_controller_ends_the_run(rclpy_context, start_process, config_dir, tmp_path):
+    responder = Responder(rclpy_context, answer_until=200)   # the controller falls silent at step 200
+    plant = start_plant(start_process, config_dir, scenario_file(tmp_path, 30.0))
+    assert responder.serve(plant) == 1, plant.output()
+    output = plant.output()
+    assert "plant_node: error: controller lost: no answer for" in output and "since step 200" in output
+    assert "Traceback" not in output
+    stats = summary(output, "failed")
+    # Two 0.5 s lockstep timeouts make the 1 s controller_loss_timeout_s: the run ends there,
+    # not 30 simulated seconds later at two steps a second.
+    assert (stats["timeouts"], stats["controller_losses"], stats["steps"]) == ("2", "1", "201")
+
+
+@pytest.mark.slow
+def test_a_killed_controller_process_ends_the_run(start_process, config_dir, tmp_path, rclpy_context):
+    import signal
+
+    from rclpy.qos import qos_profile_sensor_data
+    from rosgraph_msgs.msg import Clock
+
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+
+    controller = start_process(["ros2", "run", "suspension_control", "responder", "--ros-args",
+                                "-p", "damping_n_s_m:=1500.0"], name="responder")
+    plant = start_plant(start_process, config_dir, scenario_file(tmp_path, 60.0))
+    watcher = Node("test_clock_watcher", context=rclpy_context)   # listens only (no command publisher)
+    executor = SingleThreadedExecutor(context=rclpy_context)
+    executor.add_node(watcher)
+    sim_time = []
+    watcher.create_subscription(Clock, "/clock", lambda m: sim_time.append(m.clock.sec), qos_profile_sensor_data)
+    deadline = time.monotonic() + 60.0
+    while not (sim_time and sim_time[-1] >= 1):   # the run is under way
+        assert plant.proc.poll() is None and time.monotonic() < deadline, plant.output()
+        executor.spin_once(timeout_sec=0.01)
+    controller.stop(signal.SIGKILL)
+    assert plant.wait(timeout=60) == 1, plant.output()
+    assert "controller lost" in plant.output()
+    assert int(summary(plant.output(), "failed")["timeouts"]) == 2
+
+
+@pytest.mark.slow
+def test_on_controller_loss_failsafe_goes_on_at_full_speed_and_returns_to_lockstep(
+        rclpy_context, start_process, config_dir, tmp_path):
+    from suspension_msgs.msg import PlantMeasurement
+
+    responder = Responder(rclpy_context, skip={200, 201})   # two answers missing: 2 x 0.5 s without any
+    plant = start_plant(start_process, config_dir, scenario_file(tmp_path, 1.0), "on_controller_loss:=failsafe")
+    assert responder.serve(plant) == 0, plant.output()
+    output = plant.output()
+    stats = summary(output)
+    assert (stats["measurements"], stats["controller_losses"], stats["timeouts"]) == ("1001", "1", "2")
+    assert "on_controller_loss = failsafe" in output and "answers are back" in output
+    m = responder.measurements
+    assert [x.sequence for x in m] == list(range(1001))
+    # In fail-safe from the first missing answer until the plant, running ahead at full speed,
+    # took an answer again; lockstep (and the law) after that, to the end.
+    failsafe = [x.sequence for x in m if x.flags & PlantMeasurement.FLAG_FAILSAFE_ACTIVE]
+    assert failsafe == list(range(201, failsafe[-1] + 1)) and failsafe[-1] < 900
+    assert all(not x.flags & PlantMeasurement.FLAG_LOCKSTEP_TIMEOUT for x in m[failsafe[-1] + 1:])
+
+
+def test_a_command_answering_an_unexpected_step_is_ignored_and_counted(rclpy_context, start_process, config_dir,
+                                                                       tmp_path):
+    # A command answering measurement 10^9 (from a stray or faulty node) used to make the plant
+    # stop waiting for answers; one answering an old step is late. Both are ignored and counted.
+    responder = Responder(rclpy_context, also_send={50: 10**9, 60: 55})
+    plant = start_plant(start_process, config_dir, scenario_file(tmp_path, 0.3))
+    assert responder.serve(plant) == 0, plant.output()
+    stats = summary(plant.output())
+    assert (stats["unexpected_commands"], stats["late_commands"], stats["timeouts"]) == ("1", "1", "0")
+    m = responder.measurements
+    assert m[51].applied_force_n == pytest.approx(-DAMPING * m[50].deflection_rate_m_s)  # not the stray 2500 N
+    assert m[61].applied_force_n == pytest.approx(-DAMPING * m[60].deflection_rate_m_s)
+
+
+@pytest.mark.slow
+def test_a_second_plant_on_the_same_domain_ends_both_runs(rclpy_context, start_process, config_dir, tmp_path):
+    from rclpy.qos import qos_profile_sensor_data
+    from rosgraph_msgs.msg import Clock
+
+    responder = Responder(rclpy_context)
+    first = start_plant(start_process, config_dir, scenario_file(tmp_path, 60.0))
+    sim_time = []
+    responder.node.create_subscription(Clock, "/clock", lambda m: sim_time.append(m.clock.sec), qos_profile_sensor_data)
+    responder.spin_until(lambda: sim_time and sim_time[-1] >= 1, first)
+    second = start_plant(start_process, config_dir, scenario_file(tmp_path, 60.0))
+    assert responder.serve(second) == 1, second.output()
+    assert responder.serve(first) == 1, first.output()
+    for plant in (first, second):
+        output = plant.output()
+        assert "foreign publishers on this domain: 2 on /suspension/measurement" in output, output
+        assert "Traceback" not in output

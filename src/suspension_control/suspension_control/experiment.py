@@ -24,6 +24,44 @@ class RunError(RuntimeError):
     """A process of a closed-loop run failed; the message includes the tail of its log."""
 
 
+# Fast DDS maps domain d to UDP ports 7400 + 250 d + ...: 232 is the last that fits.
+DOMAIN_IDS = range(1, 233)
+_DOMAIN_LOCK_PATTERN = "/tmp/suspension-ros-domain-{}.lock"
+_claimed_domains: dict[int, Any] = {}
+
+
+def claim_domain_id(domain_id: int | None = None) -> int:
+    """Take a ROS domain no other run of this project on the machine holds, for this process's life.
+
+    Each demo, test session and benchmark claims its own domain with a lock file
+    (``/tmp/suspension-ros-domain-<id>.lock``, released when the process ends), so that
+    two graphs on one machine never mix. ``domain_id`` claims that one domain (RunError if
+    it is held); None takes a free one in :data:`DOMAIN_IDS` (0, every ROS program's
+    default, is never taken).
+    """
+    import fcntl
+    import random
+
+    if domain_id is not None and domain_id not in DOMAIN_IDS:
+        raise RunError(f"ROS domain {domain_id}: outside {DOMAIN_IDS.start}..{DOMAIN_IDS.stop - 1}")
+    if domain_id in _claimed_domains:
+        return domain_id
+    candidates = [domain_id] if domain_id is not None else random.Random(os.getpid() ^ time.time_ns()).sample(
+        list(DOMAIN_IDS), len(DOMAIN_IDS))
+    for candidate in candidates:
+        handle = open(_DOMAIN_LOCK_PATTERN.format(candidate), "w")
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            handle.close()
+            continue
+        _claimed_domains[candidate] = handle  # kept open: the lock lasts as long as the process
+        return candidate
+    if domain_id is not None:
+        raise RunError(f"ROS domain {domain_id} is held by another run of this project on this machine")
+    raise RunError(f"every ROS domain {DOMAIN_IDS.start}..{DOMAIN_IDS.stop - 1} is held by another run")
+
+
 def _param_value(value: Any) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"

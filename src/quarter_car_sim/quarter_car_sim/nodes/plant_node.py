@@ -54,7 +54,9 @@ SAMPLE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryP
 CLOCK_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=1)
 PROGRESS_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=1)
 SERVICE_PERIOD_STEPS = 50   # serve parameter services every 50 steps (cheap, yet responsive)
-GRAPH_CHECK_PERIOD_STEPS = 1000  # look for foreign publishers once a simulated second
+GRAPH_CHECK_PERIOD_STEPS = 20   # look for foreign publishers every 20 steps (two graph queries, ~4 us each)
+FOREIGN_LINGER_S = 2.0          # a plant that met another graph stays visible this long, so that it notices too
+RECORDER_HOLD_WARNING_NS = 1_000_000_000  # a hold for the recorder longer than this is logged
 STARTUP_SETTLE_S = 0.3      # let discovery finish both ways once the graph is matched
 
 
@@ -64,6 +66,10 @@ class ParameterError(UsageError):
 
 class RunFailure(Exception):
     """The run cannot go on (controller lost, recorder stopped, a foreign graph); one line."""
+
+
+class ForeignGraph(RunFailure):
+    """Another graph publishes on the plant's topics (the same ROS domain)."""
 
 
 def _float_range(low: float, high: float) -> list[FloatingPointRange]:
@@ -360,23 +366,44 @@ class PlantNode(Node):
         self._take_progress(None)
         if self._recorder_lag() > self.recorder_window_steps:
             self.counters.recorder_waits += 1
-            deadline = time.monotonic_ns() + self.recorder_timeout_ns
+            start_ns = time.monotonic_ns()
+            deadline = start_ns + self.recorder_timeout_ns
+            told = False
             while self._recorder_lag() > self.recorder_window_steps and not self._recorder_problem:
-                if time.monotonic_ns() >= deadline:
+                now_ns = time.monotonic_ns()
+                if not told and now_ns - start_ns > RECORDER_HOLD_WARNING_NS:
+                    self.get_logger().warning(f"waiting for the recorder: {self._recorder_lag()} messages behind "
+                                              f"at step {self._published_sequence}")
+                    told = True
+                if now_ns >= deadline:
                     raise RunFailure(f"the recorder is {self._recorder_lag()} messages behind and has not caught up "
                                      f"within recorder_timeout_s = {self.recorder_timeout_ns / 1e9:g} s")
-                self._take_progress(deadline)
+                self._take_progress(min(deadline, start_ns + RECORDER_HOLD_WARNING_NS) if not told else deadline)
                 if not self.context.ok():
                     return
         if self._recorder_problem:
             raise RunFailure(self._recorder_problem)
 
-    def _check_alone(self) -> None:
-        """RunFailure if another graph publishes on this plant's topics (same ROS domain)."""
+    def _foreign_publishers(self) -> tuple[int, int] | None:
+        """(measurement, command) publisher counts if another graph publishes on the topics, else None."""
         plants = self.count_publishers(self._meas_pub.topic_name)
         controllers = self.count_publishers(self._cmd_sub.topic_name)
-        if plants > 1 or controllers > self.command_publishers:
-            raise RunFailure(f"foreign publishers on this domain: {plants} on {self._meas_pub.topic_name} (1 expected), "
+        return (plants, controllers) if plants > 1 or controllers > self.command_publishers else None
+
+    def linger_while_foreign(self) -> None:
+        """After a foreign-graph failure: stay on the graph (up to FOREIGN_LINGER_S) while the
+        other graph is there, so that its plant, checking every few steps, meets this one too
+        instead of running on with whatever this run mixed into it."""
+        deadline = time.monotonic() + FOREIGN_LINGER_S
+        while self.context.ok() and time.monotonic() < deadline and self._foreign_publishers() is not None:
+            self._service_executor.spin_once(timeout_sec=0.05)
+
+    def _check_alone(self) -> None:
+        """RunFailure if another graph publishes on this plant's topics (same ROS domain)."""
+        counts = self._foreign_publishers()
+        if counts is not None:
+            plants, controllers = counts
+            raise ForeignGraph(f"foreign publishers on this domain: {plants} on {self._meas_pub.topic_name} (1 expected), "
                              f"{controllers} on {self._cmd_sub.topic_name} ({self.command_publishers} expected); "
                              "another graph is using ROS_DOMAIN_ID "
                              f"{self.context.get_domain_id()}")
@@ -433,10 +460,10 @@ class PlantNode(Node):
         Raises RunFailure after ``startup_timeout_s``, or when another graph publishes on
         the topics.
         """
-        if self.wait_for_subscribers == 0 and not self.recorder_window_steps:
-            return True
         deadline = time.monotonic() + self.startup_timeout_s
         while self.context.ok():
+            # (A process killed hard stays in the graphs of those that knew it until its DDS lease
+            # ends, but a new process never learns of it: it cannot look foreign here.)
             if self._graph_ready():
                 time.sleep(STARTUP_SETTLE_S)
                 if self._recorder_problem:
@@ -480,6 +507,7 @@ class PlantNode(Node):
         self._publish(0, state, 0.0, 0)
         lost = False          # the controller was lost and the run goes on in fail-safe
         silent_since_ns = None
+        silent_since_step = 0
         for k in range(self.last_sequence + 1):
             if lost:  # full speed: take what came, wait for nothing
                 late_before = self.counters.late_commands
@@ -500,12 +528,13 @@ class PlantNode(Node):
                     silent_since_ns = None
                 else:
                     self.counters.timeouts += 1
-                    silent_since_ns = started_ns if silent_since_ns is None else silent_since_ns
+                    if silent_since_ns is None:
+                        silent_since_ns, silent_since_step = started_ns, k
                     silent_ns = time.monotonic_ns() - silent_since_ns
                     if silent_ns >= self.controller_loss_timeout_ns:
                         self.counters.controller_losses += 1
-                        message = (f"controller lost: no answer for {silent_ns / 1e9:.2f} s, since step {k} "
-                                   f"(t = {k * self.dt_s:.3f} s)")
+                        message = (f"controller lost: no answer for {silent_ns / 1e9:.2f} s, since step "
+                                   f"{silent_since_step} (t = {silent_since_step * self.dt_s:.3f} s)")
                         if self.stop_on_controller_loss:
                             raise RunFailure(message + "; on_controller_loss = stop: the run ends")
                         self.get_logger().error(message + "; on_controller_loss = failsafe: going on with the "
@@ -605,12 +634,16 @@ def main(args: list[str] | None = None) -> int:
             if failure is not None:
                 print_error("plant_node", failure)
                 code = EXIT_FAILURE
+                if isinstance(failure, ForeignGraph):
+                    node.linger_while_foreign()
     except (UsageError, ConfigError) as exc:
         print_error("plant_node", exc)
         code = EXIT_USAGE
     except RunFailure as exc:  # before the run: the graph never came, or is not ours alone
         print_error("plant_node", exc)
         code = EXIT_FAILURE
+        if isinstance(exc, ForeignGraph):
+            node.linger_while_foreign()
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         code = EXIT_OK
     finally:

@@ -10,20 +10,26 @@ Examples
     ros2 run suspension_control demo
     ros2 run suspension_control demo --scenario config/scenarios/pothole.yaml --plant two_dof
     ros2 run suspension_control demo --pacing realtime --only passive,lpv
+
+Each demo claims a ROS domain of its own (a lock file per domain: two demos, or a demo
+and a test session, never share one); ``--domain-id env`` uses the environment's
+``ROS_DOMAIN_ID`` instead, ``--domain-id N`` that domain. A run that lost a sample, timed
+out, or met a foreign publisher fails the demo (exit 1, the reason on one line); bad input
+exits 2 (the contract of :mod:`quarter_car_sim.cli`).
 """
 from __future__ import annotations
 
 import argparse
 import os
-import random
 import subprocess
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
+from quarter_car_sim.cli import EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, check_output_dir, print_error
 from quarter_car_sim.vehicle import ConfigError, load_yaml_file
-from suspension_control.experiment import NodeSpec, RunError, RunSpec, run_closed_loop
+from suspension_control.experiment import NodeSpec, RunError, RunSpec, claim_domain_id, run_closed_loop
 
 
 def repo_root() -> Path:
@@ -165,14 +171,17 @@ def main(args: list[str] | None = None) -> int:
     parser.add_argument("--only", help="comma-separated run labels to run (default: all)")
     parser.add_argument("--output", help="output folder (default: the demo file's output_dir)")
     parser.add_argument("--skip-runs", action="store_true", help="only analyse the bags already there")
+    parser.add_argument("--domain-id", default="auto", metavar="auto|env|N",
+                        help="ROS domain of the runs: auto (default: a free one, claimed), env (the environment's "
+                             "ROS_DOMAIN_ID) or a number (claimed)")
     ns = parser.parse_args(args)
 
     root = repo_root()
     try:
         demo = load_demo_config(_resolve(ns.config, root))
     except ConfigError as exc:
-        print(f"[demo] {exc}", file=sys.stderr)
-        return 2
+        print_error("demo", exc)
+        return EXIT_USAGE
     if ns.scenario:
         demo["scenario_file"] = ns.scenario
     if ns.plant:
@@ -183,10 +192,14 @@ def main(args: list[str] | None = None) -> int:
     only = set(ns.only.split(",")) if ns.only else None
     specs = build_run_specs(demo, root, output_dir, only)
     if not specs:
-        print(f"[demo] no run matches --only {ns.only}", file=sys.stderr)
-        return 2
-    # Isolate the demo's graph from other ROS programs on this machine.
-    os.environ.setdefault("ROS_DOMAIN_ID", str(random.Random().randint(101, 200)))
+        print_error("demo", f"no run matches --only {ns.only}")
+        return EXIT_USAGE
+    try:
+        check_output_dir(output_dir)
+        os.environ["ROS_DOMAIN_ID"] = str(_claim_domain(ns.domain_id))
+    except (UsageError, RunError) as exc:
+        print_error("demo", exc)
+        return EXIT_USAGE
     print(f"[demo] scenario {demo['scenario_file']}, plant {demo.get('backend')}, pacing {demo.get('pacing')}, "
           f"{len(specs)} run(s), ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}, output {output_dir}", flush=True)
     t0 = time.monotonic()
@@ -210,12 +223,26 @@ def main(args: list[str] | None = None) -> int:
             raise RunError("the analysis failed (see above)")
     except RunError as exc:
         print(f"[demo] FAILED: {exc}", file=sys.stderr)
-        return 1
+        return EXIT_FAILURE
     except KeyboardInterrupt:
         print("\n[demo] interrupted", file=sys.stderr)
         return 130
     print(f"[demo] done in {time.monotonic() - t0:.1f} s; report: {output_dir / 'report'}", flush=True)
-    return 0
+    return EXIT_OK
+
+
+def _claim_domain(choice: str) -> int:
+    """The ROS domain of ``--domain-id`` (auto, env or a number); RunError or UsageError."""
+    if choice == "auto":
+        return claim_domain_id()
+    if choice == "env":
+        value = os.environ.get("ROS_DOMAIN_ID", "")
+        if not value.isdigit():
+            raise UsageError(f"--domain-id env: ROS_DOMAIN_ID is {value!r}, not a domain number")
+        return int(value)  # the user's choice: not claimed, other programs may share it
+    if not choice.isdigit():
+        raise UsageError(f"--domain-id: expected auto, env or a number, got {choice!r}")
+    return claim_domain_id(int(choice))
 
 
 if __name__ == "__main__":
