@@ -10,7 +10,13 @@ plant_node:
     geometry_file: config/plant/mujoco_geometry.yaml  # mujoco backend only
     pacing: realtime                  # lockstep | realtime
     lockstep_timeout_s: 0.5            # lockstep: wait for each answer this long, then count a timeout
+    controller_loss_timeout_s: 1.0     # lockstep: no answer this long = controller lost
+    on_controller_loss: stop           # stop (end the run, exit 1) | failsafe (go on at full speed)
+    recorder_window_steps: 0           # lockstep: max steps ahead of the recorder's bag; 0: no recorder to wait for
+    recorder_timeout_s: 10.0           # lockstep: exit 1 if the recorder does not catch up within this
     watchdog_timeout_s: 0.02           # realtime: fail-safe force after this long without a command
+    resume_ramp_time_s: 0.1            # after a fail-safe: returning commands rate-limited (0: not)
+    command_publishers: 1              # more on the command topic = another graph on the domain: exit 1
     late_tolerance_s: 0.0005           # realtime: a step this much past its deadline is late
     wait_for_subscribers: 1            # measurement subscriptions to wait for (0: start at once)
     startup_timeout_s: 30.0
