@@ -24,13 +24,14 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import random
 import re
 import subprocess
 import sys
 import threading
 import time
 from pathlib import Path
+
+from suspension_control.experiment import claim_domain_id
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -230,7 +231,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.controller_file:
         args.controller_file = str(Path(args.controller_file).resolve())
-    os.environ.setdefault("ROS_DOMAIN_ID", str(random.randint(101, 200)))
+    os.environ["ROS_DOMAIN_ID"] = str(claim_domain_id())   # a domain of its own (lock file)
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.chdir(REPO)
     if "compute" not in args.skip:

@@ -34,6 +34,8 @@ import sys
 import time
 from pathlib import Path
 
+from suspension_control.experiment import claim_domain_id
+
 ROOT = Path(__file__).resolve().parents[1]
 DT_NS = 1_000_000
 LATE_TOLERANCE_NS = 500_000  # the plant node's late_tolerance_s default
@@ -174,7 +176,7 @@ def serve_responder(mode: str) -> None:
 
 def _env() -> dict[str, str]:
     env = dict(os.environ)
-    env.setdefault("ROS_DOMAIN_ID", str(100 - os.getpid() % 50))
+    env["ROS_DOMAIN_ID"] = str(claim_domain_id())   # a domain of its own for each run (lock file)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     return env
 
