@@ -366,3 +366,34 @@ def test_a_second_plant_on_the_same_domain_ends_both_runs(rclpy_context, start_p
         output = plant.output()
         assert "foreign publishers on this domain: 2 on /suspension/measurement" in output, output
         assert "Traceback" not in output
+
+
+@pytest.mark.slow
+def test_lockstep_waits_for_a_stalled_recorder_and_the_bag_loses_nothing(rclpy_context, start_process, config_dir,
+                                                                        tmp_path):
+    import os
+    import signal
+
+    from suspension_control.analysis.integrity import check_bag
+
+    bag = tmp_path / "run.mcap"
+    recorder = start_process(["ros2", "run", "suspension_control", "recorder", "--ros-args", "--params-file",
+                              str(config_dir / "recording" / "recorder.yaml"), "-p", f"output_path:={bag}",
+                              "-p", "stop_after_idle_s:=1.0"], name="recorder")
+    responder = Responder(rclpy_context)
+    plant = start_plant(start_process, config_dir, scenario_file(tmp_path, 4.0), "wait_for_subscribers:=2",
+                        "recorder_window_steps:=300")
+    responder.spin_until(lambda: len(responder.measurements) > 500, plant)
+    # Stop the recorder (the whole process group: `ros2 run` and the node) for as long as the
+    # plant needs to notice; without flow control it would outrun the 2000-sample queues.
+    os.killpg(recorder.proc.pid, signal.SIGSTOP)
+    try:
+        responder.spin_until(lambda: "waiting for the recorder" in plant.output(), plant)
+    finally:
+        os.killpg(recorder.proc.pid, signal.SIGCONT)
+    assert responder.serve(plant) == 0, plant.output()
+    assert int(summary(plant.output())["recorder_waits"]) >= 1
+    assert recorder.wait(timeout=60) == 0, recorder.output()
+    integrity = check_bag(bag, expected_duration_s=4.0)
+    assert integrity.complete, integrity.verdict
+    assert (integrity.measurements, integrity.commands, integrity.missing) == (4001, 4001, 0)
