@@ -14,3 +14,6 @@ recorder:
     compression: zstd               # zstd, lz4 or none
     chunk_size_bytes: 1048576
     executor: events                # events (cheaper per message) or single (SingleThreadedExecutor)
+    # RecorderProgress (messages written per topic) for a lockstep plant's flow control; "" = none.
+    progress_topic: /suspension/recorder_progress
+    progress_every_messages: 100    # publish each time the messages written cross a multiple of this (and every 0.1 s)

@@ -6,10 +6,20 @@ would: the bag opens in ``ros2 bag``, Foxglove and rosbags. It stops on Ctrl-C, 
 or after ``stop_after_idle_s`` without messages, and prints the messages per topic.
 :func:`record` does the same from Python. The file is written in place under its final
 name, so a recorder killed hard leaves every complete chunk readable.
+
+It publishes its progress (``suspension_msgs/RecorderProgress`` on ``progress_topic``):
+the messages written per topic, each time their total crosses a multiple of
+``progress_every_messages``, at every 0.1 s tick, and once with ``stopped`` true when it
+stops writing. A lockstep plant paces itself on it, so that no sample can be lost in a
+queue before it reaches the bag. A write that fails (disk full) stops the recording: the
+bag is closed valid with the messages that reached the file, the progress says
+``stopped`` with ``write_errors`` > 0, and the recorder exits 1 with one line.
 """
 from __future__ import annotations
 
+import array
 import importlib
+import signal
 import sys
 import threading
 import time
@@ -18,19 +28,31 @@ from typing import Any, Sequence
 
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from suspension_msgs.msg import RecorderProgress
 
+from quarter_car_sim.cli import (EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, check_output_file, init_ros,
+                                 print_error, refuse_unknown_parameters)
 from suspension_control.nodes.executors import make_executor
-from suspension_control.recording import (BagSummary, BagWriteError, BagWriter, QosProfile,
+from suspension_control.recording import (BagSummary, BagWriteError, BagWriteFailed, BagWriter, QosProfile,
                                           UnknownMessageTypeError, lookup_definition, normalize_type_name)
 
 DEFAULT_TOPICS = ["/suspension/measurement", "/suspension/force_command", "/suspension/controller_status"]
 DEFAULT_TYPES = ["suspension_msgs/msg/PlantMeasurement", "suspension_msgs/msg/ForceCommand",
                  "suspension_msgs/msg/ControllerStatus"]
+DEFAULT_PROGRESS_TOPIC = "/suspension/recorder_progress"
 _RUNTIME_PARAMETERS = {"stop_after_idle_s", "flush_interval_s"}
+# The plant waits on the latest progress only: reliable, the newest one kept, no history
+# for late joiners (a stale count would let a plant run ahead).
+PROGRESS_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=1,
+                          durability=DurabilityPolicy.VOLATILE)
+TICK_PERIOD_S = 0.1
+STOPPED_ACK_TIMEOUT_S = 1.0  # how long the last progress message may take to be acknowledged
 
 
 def message_class(type_name: str) -> Any:
@@ -64,11 +86,15 @@ class RecorderNode(Node):
     def __init__(self, node_name: str = "recorder", **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
         self._declare_parameters()
+        refuse_unknown_parameters(self)
         p = {name: self.get_parameter(name).value for name in (
             "output_path", "overwrite", "topics", "types", "qos_depth", "stop_after_idle_s",
-            "flush_interval_s", "compression", "chunk_size_bytes", "executor")}
+            "flush_interval_s", "compression", "chunk_size_bytes", "executor", "progress_topic",
+            "progress_every_messages")}
         if p["executor"] not in ("events", "single"):
             raise ValueError(f"parameter 'executor': must be 'events' or 'single', got '{p['executor']}'")
+        if p["compression"] not in ("zstd", "lz4", "none"):
+            raise ValueError(f"parameter 'compression': must be zstd, lz4 or none, got '{p['compression']}'")
         topics, types = list(p["topics"]), list(p["types"])
         if not topics or any(not t for t in topics):
             raise ValueError("parameter 'topics': give at least one topic name, none empty")
@@ -83,6 +109,7 @@ class RecorderNode(Node):
                 lookup_definition(type_name)
                 message_class(type_name)
         output = p["output_path"] or datetime.now(timezone.utc).strftime("run_%Y%m%d_%H%M%S.mcap")
+        check_output_file(output, "parameter 'output_path':")  # before any subscription
         self._stop_after_idle_s = float(p["stop_after_idle_s"])
         self._bag = BagWriter(output, overwrite=bool(p["overwrite"]), compression=p["compression"],
                               chunk_size_bytes=int(p["chunk_size_bytes"]),
@@ -93,15 +120,25 @@ class RecorderNode(Node):
         self._pending_types = {t: ty for t, ty in zip(topics, types)}
         self._raw_subscriptions: dict[str, Any] = {}
         self._registered: set[str] = set()
-        self._lock = threading.Lock()
+        self._topics = topics
+        self._topic_index = {t: i for i, t in enumerate(topics)}
+        self._written = [0] * len(topics)   # messages the bag accepted, per topic
+        self._written_total = 0
         self._last_message = 0.0
-        self._received = 0
-        self.write_errors = 0
+        self.write_errors = 0               # messages received but not in the bag
+        self.failure: BagWriteFailed | None = None
         self.done = False
         self.stop_reason = ""
+        # Progress: one message object, filled in place (cheap enough for every 100 messages).
+        self._progress_every = int(p["progress_every_messages"])
+        self._progress_pub = None
+        self._stopped_sent = False
+        if p["progress_topic"]:
+            self._progress_pub = self.create_publisher(RecorderProgress, p["progress_topic"], PROGRESS_QOS)
+            self._progress = RecorderProgress(bag_path=str(self._bag.path), topics=topics)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._subscribe_known()
-        self.create_timer(0.1, self._tick)
+        self.create_timer(TICK_PERIOD_S, self._tick)
         self.get_logger().info(f"recording {topics} to {self._bag.path}")
 
     # -- parameters -------------------------------------------------------------------
@@ -134,6 +171,11 @@ class RecorderNode(Node):
         self.declare_parameter("chunk_size_bytes", 1024 * 1024, desc(
             "Uncompressed chunk size [bytes]", integer_range=[IntegerRange(
                 from_value=1024, to_value=1 << 30, step=1)]))
+        self.declare_parameter("progress_topic", DEFAULT_PROGRESS_TOPIC, desc(
+            "RecorderProgress topic (lockstep flow control); '' = do not publish progress"))
+        self.declare_parameter("progress_every_messages", 100, desc(
+            "Publish progress each time the messages written cross a multiple of this (and every 0.1 s)",
+            integer_range=[IntegerRange(from_value=1, to_value=1_000_000, step=1)]))
 
     def _on_set_parameters(self, params: list[Any]) -> SetParametersResult:
         for param in params:
@@ -179,19 +221,64 @@ class RecorderNode(Node):
             del self._pending_types[topic]
 
     def _on_message(self, topic: str, type_name: str, data: bytes) -> None:
+        if self.failure is not None:  # stopped writing; the spin loop ends at its next turn
+            self.write_errors += 1
+            return
         now_ns = self.get_clock().now().nanoseconds if self._sim_time else time.time_ns()
         try:
             if topic not in self._registered:
                 self._bag.add_topic(topic, type_name, self._offered_qos(topic))
                 self._registered.add(topic)
             self._bag.write(topic, data, now_ns)
+        except BagWriteFailed as exc:  # the bag closed itself valid; this message is not in it
+            self.write_errors += 1
+            self._stop_after_failure(exc)
+            return
         except Exception as exc:  # noqa: BLE001 - never let an exception escape a callback
-            # (e.g. the bag closed under us at shutdown, or a full disk): report, count, go on.
+            # (e.g. the bag closed under us at shutdown): report, count, go on.
             self.write_errors += 1
             self.get_logger().error(f"message on {topic} not recorded: {exc}", throttle_duration_sec=1.0)
             return
-        self._received += 1
+        self._written[self._topic_index[topic]] += 1
+        self._written_total += 1
         self._last_message = time.monotonic()
+        if self._progress_pub is not None and self._written_total % self._progress_every == 0:
+            self._publish_progress()
+
+    def _stop_after_failure(self, failure: BagWriteFailed) -> None:
+        """A write failed: count what the bag lost, say so on the progress topic, stop."""
+        self.failure = failure
+        self.write_errors += failure.accepted - failure.kept  # accepted, then lost with their chunks
+        self.stop_reason = "write failed"
+        self.done = True
+        self._publish_progress(stopped=True)
+
+    def _publish_progress(self, stopped: bool = False) -> None:
+        """Publish the messages written per topic (once closed: what the file holds)."""
+        if self._progress_pub is None or self._stopped_sent:
+            return
+        msg = self._progress
+        now_ns = time.time_ns()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(now_ns, 1_000_000_000)
+        if stopped:
+            held = self._bag.summary().message_counts
+            msg.messages_written = array.array("Q", [held.get(t, 0) for t in self._topics])
+        else:
+            msg.messages_written = array.array("Q", self._written)
+        msg.write_errors = self.write_errors
+        msg.stopped = stopped
+        if stopped:
+            self._stopped_sent = True
+            if not self.context.ok():
+                return
+            try:
+                self._progress_pub.publish(msg)
+                # The last word must reach a plant waiting on it before this process goes.
+                self._progress_pub.wait_for_all_acked(Duration(seconds=STOPPED_ACK_TIMEOUT_S))
+            except Exception as exc:  # noqa: BLE001 - shutting down: the bag is closed already
+                self.get_logger().warning(f"last progress message not sent: {exc}")
+            return
+        self._progress_pub.publish(msg)
 
     def _offered_qos(self, topic: str) -> list[QosProfile]:
         try:
@@ -201,9 +288,16 @@ class RecorderNode(Node):
             return []
 
     def _tick(self) -> None:
+        if self.failure is not None:
+            return
         self._subscribe_known()
-        self._bag.flush_if_due()
-        if self._stop_after_idle_s > 0 and self._received \
+        try:
+            self._bag.flush_if_due()
+        except BagWriteFailed as exc:
+            self._stop_after_failure(exc)
+            return
+        self._publish_progress()
+        if self._stop_after_idle_s > 0 and self._written_total \
                 and time.monotonic() - self._last_message >= self._stop_after_idle_s:
             self.stop_reason = f"no message for {self._stop_after_idle_s:g} s"
             self.done = True
@@ -215,11 +309,21 @@ class RecorderNode(Node):
         return self._bag
 
     def close(self) -> BagSummary:
-        """Stop recording and close the bag (idempotent)."""
+        """Stop recording, close the bag, publish the last progress (stopped); idempotent.
+
+        Returns what the bag holds. A failed last write is kept in :attr:`failure` (the bag
+        is closed valid all the same).
+        """
         for sub in self._raw_subscriptions.values():
             self.destroy_subscription(sub)
         self._raw_subscriptions.clear()
-        return self._bag.close({"recorder": "suspension_control recorder"})
+        try:
+            summary = self._bag.close({"recorder": "suspension_control recorder"})
+        except BagWriteFailed as exc:
+            self._stop_after_failure(exc)
+            summary = self._bag.summary()
+        self._publish_progress(stopped=True)
+        return summary
 
 
 def spin_recorder(node: RecorderNode, duration_s: float | None = None,
@@ -267,30 +371,49 @@ def record(output_path: str, topics: Sequence[str] = tuple(DEFAULT_TOPICS),
         node.destroy_node()
 
 
+def _stop_on_signals(stop: threading.Event) -> None:
+    """Ctrl-C and SIGTERM set ``stop``: the recorder then closes its bag and says so on the
+    progress topic while ROS is still up (rclpy's own handlers would shut ROS down first)."""
+    def handler(signum: int, frame: Any) -> None:
+        stop.set()
+
+    signal.signal(signal.SIGINT, handler)
+    signal.signal(signal.SIGTERM, handler)
+
+
 def main(args: list[str] | None = None) -> int:
-    """Entry point of ``ros2 run suspension_control recorder``."""
-    rclpy.init(args=args)
+    """Entry point of ``ros2 run suspension_control recorder``; exit codes of :mod:`quarter_car_sim.cli`."""
+    program = "recorder"
+    stop = threading.Event()
+    try:
+        init_ros(args, signal_handler_options=SignalHandlerOptions.NO)
+    except UsageError as exc:
+        print_error(program, exc)
+        return EXIT_USAGE
+    _stop_on_signals(stop)
     node = None
-    code = 0
     try:
         node = RecorderNode()
-        summary = spin_recorder(node)
-        reason = node.stop_reason or "stopped"
-        print(f"recorder: {reason}\n{summary.format()}", flush=True)
-        if node.write_errors:
-            print(f"recorder: {node.write_errors} messages could not be written (see the log)", flush=True)
-            code = 1
-    except (KeyboardInterrupt, ExternalShutdownException):
-        if node is not None:
-            print(node.close().format(), flush=True)
-    except (ValueError, UnknownMessageTypeError, BagWriteError, ParameterException) as exc:
-        print(f"recorder: error: {exc}", file=sys.stderr, flush=True)
-        code = 2
+    except (UsageError, ValueError, UnknownMessageTypeError, BagWriteError, ParameterException) as exc:
+        print_error(program, exc)
+        return EXIT_USAGE
     finally:
-        if node is not None:
-            node.destroy_node()
+        if node is None:
+            rclpy.try_shutdown()
+    try:
+        summary = spin_recorder(node, stop_event=stop)
+        if node.failure is not None:
+            print_error(program, node.failure)
+            return EXIT_FAILURE
+        print(f"{program}: {node.stop_reason or 'stopped'}\n{summary.format()}", flush=True)
+        if node.write_errors:
+            print_error(program, f"{node.bag.path}: {node.write_errors} messages could not be written "
+                                 "(see the log)")
+            return EXIT_FAILURE
+        return EXIT_OK
+    finally:
+        node.destroy_node()
         rclpy.try_shutdown()
-    return code
 
 
 if __name__ == "__main__":

@@ -26,6 +26,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock
 
+from quarter_car_sim.cli import (EXIT_OK, EXIT_USAGE, UsageError, check_input_file, check_params_files, init_ros,
+                                 print_error, refuse_unknown_parameters)
 from suspension_control.nodes.recorder_node import message_class
 from suspension_control.recording import BagReadError, UnknownMessageTypeError, read_bag
 from suspension_control.recording.playback import PlaybackError, ScheduledMessage, playback_schedule
@@ -57,6 +59,7 @@ class ReplayNode(Node):
     def __init__(self, node_name: str = "replay", **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
         self._declare_parameters()
+        refuse_unknown_parameters(self)
         p = {n: self.get_parameter(n).value for n in (
             "bag_path", "rate", "start_offset_s", "topics", "clock_hz", "clock_source", "qos_depth",
             "wait_for_subscribers", "startup_timeout_s", "start_delay_s")}
@@ -65,6 +68,7 @@ class ReplayNode(Node):
         if p["clock_source"] not in ("log", "header"):
             raise ValueError(f"parameter 'clock_source': must be 'log' or 'header', got '{p['clock_source']}'")
         self.params = p
+        check_input_file(p["bag_path"], "bag")
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             self.bag = read_bag(p["bag_path"])
@@ -205,9 +209,19 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(args: list[str] | None = None) -> int:
-    """Entry point of ``ros2 run suspension_control replay``."""
+    """Entry point of ``ros2 run suspension_control replay``; exit codes of :mod:`quarter_car_sim.cli`."""
+    program = "replay"
     argv = sys.argv if args is None else args
-    options = build_parser().parse_args(remove_ros_args(argv)[1:])
+    try:
+        check_params_files(argv)  # remove_ros_args parses them too, with a traceback for a bad one
+        plain = remove_ros_args(argv)
+    except UsageError as exc:
+        print_error(program, exc)
+        return EXIT_USAGE
+    except Exception as exc:  # RCLInvalidROSArgsError: a --ros-args list rcl cannot take
+        print_error(program, f"cannot parse the ROS arguments: {exc}")
+        return EXIT_USAGE
+    options = build_parser().parse_args(plain[1:])
     overrides = []
     for name, value in (("bag_path", options.bag), ("rate", options.rate), ("start_offset_s", options.start_offset),
                         ("topics", options.topics), ("clock_hz", options.clock),
@@ -215,17 +229,21 @@ def main(args: list[str] | None = None) -> int:
                         ("start_delay_s", options.delay)):
         if value is not None:
             overrides.append(Parameter(name, value=value))
-    rclpy.init(args=argv)
+    try:
+        init_ros(argv)
+    except UsageError as exc:
+        print_error(program, exc)
+        return EXIT_USAGE
     node = None
-    code = 0
+    code = EXIT_OK
     try:
         node = ReplayNode(parameter_overrides=overrides)
         print(node.play().format(), flush=True)
     except (KeyboardInterrupt, ExternalShutdownException):
         print("replay: interrupted", flush=True)
-    except (ValueError, BagReadError, PlaybackError, ParameterException) as exc:
-        print(f"replay: error: {exc}", file=sys.stderr, flush=True)
-        code = 2
+    except (UsageError, ValueError, BagReadError, PlaybackError, ParameterException) as exc:
+        print_error(program, exc)
+        code = EXIT_USAGE
     finally:
         if node is not None:
             node.destroy_node()
