@@ -116,6 +116,10 @@ def check_output_dir(path: str | Path, what: str = "output folder") -> Path:
     work, so that a read-only folder is found in a second, not after a long solve.
     """
     folder = Path(path)
+    existing = next((p for p in (folder, *folder.parents) if os.path.lexists(p)), None)
+    if existing is not None and not existing.is_dir():  # mkdir would only say "File exists"
+        where = "is a file" if existing == folder else f"is under {existing}, a file"
+        raise UsageError(f"{what} {folder}: {where}, not a folder")
     try:
         folder.mkdir(parents=True, exist_ok=True)
         with tempfile.NamedTemporaryFile(dir=folder, prefix=".write-check-"):
@@ -164,18 +168,24 @@ def write_atomically(path: str | Path, write: Callable[[Path], None]) -> Path:
 
     The temporary is in the same folder (so the rename is atomic) and removed if ``write``
     fails: a reader sees the old file or the new one, never half of one. It is created with
-    the usual permissions (``0o666`` less the umask) and synced before the rename.
+    the usual permissions (``0o666`` less the umask) and synced before the rename. An
+    ``OSError`` (a full disk) names ``path``, not the temporary, in its ``filename``.
     """
     target = Path(path)
     temporary = target.with_name(f".{target.name}.{os.getpid()}-{secrets.token_hex(4)}.tmp")
-    os.close(os.open(temporary, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
     try:
-        write(temporary)
-        with open(temporary, "rb") as handle:
-            os.fsync(handle.fileno())
-        os.replace(temporary, target)
-    except BaseException:
-        temporary.unlink(missing_ok=True)
+        os.close(os.open(temporary, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
+        try:
+            write(temporary)
+            with open(temporary, "rb") as handle:
+                os.fsync(handle.fileno())
+            os.replace(temporary, target)
+        except BaseException:
+            temporary.unlink(missing_ok=True)
+            raise
+    except OSError as exc:
+        if exc.filename is None or exc.filename == str(temporary):
+            exc.filename = str(target)
         raise
     return target
 

@@ -119,7 +119,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                                   settling_fraction=args.settling_fraction, figures=not args.no_figures,
                                   window_s=args.window, expected_duration_s=args.expect_duration)
     except OSError as exc:  # the folder was writable at the check; a full disk, for example
-        print_error(PROG, f"output folder {output}: cannot write {exc.filename or ''}: {exc.strerror or exc}")
+        print_error(PROG, f"output folder {output}: cannot write {Path(exc.filename or output).name}: "
+                          f"{exc.strerror or exc}")
         return EXIT_FAILURE
     for run in result.runs:
         for note in run.warnings:

@@ -8,11 +8,18 @@ several rho). Example::
 
     criterion --design config/design/lti_comfort.yaml --points 19 --output /tmp/criterion \\
         --lpv config/controllers/lpv.yaml --skyhook --skyhook-output config/controllers/skyhook.yaml
+
+Exit status (src/quarter_car_sim/quarter_car_sim/cli.py): 0 written; 2 bad input, nothing
+done (a design or LPV file missing or invalid, a bad option, an output folder or Skyhook
+file that cannot be written: all found before the grid study); 1 an output could not be
+written (each file is written to a temporary name and renamed: never half a file).
 """
 from __future__ import annotations
 
 import argparse
 import csv
+import io
+import math
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -21,7 +28,11 @@ from typing import Sequence
 import numpy as np
 import yaml
 
+from quarter_car_sim.cli import (EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, check_output_dir, check_output_file,
+                                 print_error, write_atomically, write_text_atomically)
 from quarter_car_sim.vehicle import ConfigError
+
+PROG = "criterion"
 
 
 def _parse_units(text: str):
@@ -37,13 +48,14 @@ def write_grid_csv(path: Path, study, v_sets: dict) -> None:
 
     js = {name: study.criterion(v) for name, v in v_sets.items()}
     extras = sorted(study.extra)
-    with path.open("w", newline="", encoding="utf-8") as handle:
-        writer = csv.writer(handle)
-        writer.writerow([*study.names, *extras, *TERM_NAMES, *(f"J_{n}" for n in js)])
-        for i, a in enumerate(study.values[0]):
-            for j, b in enumerate(study.values[1]):
-                writer.writerow([f"{a:.6g}", f"{b:.6g}", *(f"{study.extra[k][i, j]:.9g}" for k in extras),
-                                 *(f"{t:.9g}" for t in study.terms[i, j]), *(f"{js[n][i, j]:.9g}" for n in js)])
+    text = io.StringIO()
+    writer = csv.writer(text)
+    writer.writerow([*study.names, *extras, *TERM_NAMES, *(f"J_{n}" for n in js)])
+    for i, a in enumerate(study.values[0]):
+        for j, b in enumerate(study.values[1]):
+            writer.writerow([f"{a:.6g}", f"{b:.6g}", *(f"{study.extra[k][i, j]:.9g}" for k in extras),
+                             *(f"{t:.9g}" for t in study.terms[i, j]), *(f"{js[n][i, j]:.9g}" for n in js)])
+    write_text_atomically(path, text.getvalue())
 
 
 def contour_figure(path: Path, study, v: Sequence[float], title: str, labels: tuple[str, str]) -> None:
@@ -69,8 +81,14 @@ def contour_figure(path: Path, study, v: Sequence[float], title: str, labels: tu
     ax.set_title(f"{title}\nv = {list(v)}, passive J = {passive_level:.3f} ({where})")
     ax.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save_png(plt, fig, path)
+
+
+def _save_png(plt, fig, path: Path) -> None:
+    try:
+        write_atomically(path, lambda temporary: fig.savefig(temporary, dpi=110, format="png"))
+    finally:
+        plt.close(fig)
 
 
 def bode_figure(path: Path, loops: dict, f_hz: np.ndarray | None = None) -> None:
@@ -98,8 +116,7 @@ def bode_figure(path: Path, loops: dict, f_hz: np.ndarray | None = None) -> None
         ax.set_xlabel("frequency [Hz]")
     axes[0, 0].legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save_png(plt, fig, path)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -125,15 +142,10 @@ def main(args: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit status (0 ok, 2 bad input, 1 failure)."""
     opts = build_parser().parse_args(args)
     from suspension_control.design.controller_file import ControllerFileError, load_vertex_controllers
-    from suspension_control.design.criterion import TERM_NAMES, V_COMFORT, V_ROADHOLDING, grid_study
     from suspension_control.design.design_config import load_design
-    from suspension_control.design.lmi import synthesize_lti
-    from suspension_control.design.models import controller_loop, passive_loop
-    from suspension_control.design.skyhook import save_skyhook_parameters, skyhook_loop, skyhook_point
-    from suspension_control.design.study import lti_grid
-    from suspension_control.design.weights import generalized_plant, implemented_controller
 
     try:
+        check_options(opts)
         spec = load_design(opts.design)
         weights = spec.weights
         if opts.units:
@@ -141,15 +153,45 @@ def main(args: Sequence[str] | None = None) -> int:
             if weights.units.length_unit not in ("m", "cm", "mm") or weights.units.force_unit not in ("N", "daN", "kN"):
                 raise ConfigError("--units", "units", f"unknown unit convention {opts.units!r}")
         lpv = load_vertex_controllers(opts.lpv) if opts.lpv else None
-    except (ConfigError, ControllerFileError) as exc:
-        print(f"criterion: {exc}", file=sys.stderr)
-        return 2
+        out = check_output_dir(opts.output)  # before the grid study, which takes minutes
+        if opts.skyhook_output:
+            check_output_file(opts.skyhook_output, "--skyhook-output")
+    except (UsageError, ConfigError, ControllerFileError) as exc:
+        print_error(PROG, exc)
+        return EXIT_USAGE
+    try:
+        return _study(opts, spec, weights, lpv, out)
+    except OSError as exc:  # writable at the check; e.g. the disk filled during the study
+        print_error(PROG, f"output folder {out}: cannot write {Path(exc.filename or out).name}: "
+                          f"{exc.strerror or exc}")
+        return EXIT_FAILURE
+
+
+def check_options(opts: argparse.Namespace) -> None:
+    """Refuse option values the study cannot use (:class:`UsageError`), before any work."""
     if opts.points < 2:
-        print("criterion: --points must be >= 2", file=sys.stderr)
-        return 2
+        raise UsageError(f"--points: must be >= 2, got {opts.points}")
+    if opts.workers is not None and opts.workers < 1:
+        raise UsageError(f"--workers: must be >= 1, got {opts.workers}")
+    for name, (low, high) in (("--range", opts.range), ("--skyhook-c-range", opts.skyhook_c_range)):
+        if not (math.isfinite(low) and math.isfinite(high) and 0.0 < low < high):
+            raise UsageError(f"{name}: expected 0 < MIN < MAX, got {low:g} {high:g}")
+    if opts.gamma_relaxation is not None and not 0.0 <= opts.gamma_relaxation <= 1.0:  # as in a design file
+        raise UsageError(f"--gamma-relaxation: expected 0 <= value <= 1, got {opts.gamma_relaxation:g}")
+    if opts.skyhook_output and not opts.skyhook:
+        raise UsageError("--skyhook-output: given without --skyhook (nothing to write)")
+
+
+def _study(opts: argparse.Namespace, spec, weights, lpv, out: Path) -> int:
+    """The grid studies, figures and files (after every check)."""
+    from suspension_control.design.criterion import TERM_NAMES, V_COMFORT, V_ROADHOLDING, grid_study
+    from suspension_control.design.lmi import synthesize_lti
+    from suspension_control.design.models import controller_loop, passive_loop
+    from suspension_control.design.skyhook import save_skyhook_parameters, skyhook_loop, skyhook_point
+    from suspension_control.design.study import lti_grid
+    from suspension_control.design.weights import generalized_plant, implemented_controller
+
     relax = spec.gamma_relaxation if opts.gamma_relaxation is None else opts.gamma_relaxation
-    out = Path(opts.output)
-    out.mkdir(parents=True, exist_ok=True)
     vehicle = spec.vehicle
     grid = np.linspace(opts.range[0], opts.range[1], opts.points)
     v_sets = {"comfort": V_COMFORT, "roadholding": V_ROADHOLDING}
@@ -200,8 +242,7 @@ def main(args: Sequence[str] | None = None) -> int:
                 "roadholding_optimum": {k: optima["skyhook_roadholding"][k] for k in ("alpha", "c_sky_n_s_per_m")},
             })
     bode_figure(out / "bode.png", loops)
-    text = yaml.safe_dump(optima, sort_keys=False)
-    (out / "optima.yaml").write_text(text, encoding="utf-8")
+    write_text_atomically(out / "optima.yaml", yaml.safe_dump(optima, sort_keys=False))
     print(f"criterion: {opts.points}x{opts.points} grid, units {units}, gamma relaxation {relax}, "
           f"{study.elapsed_s:.1f} s, {len(study.errors)} failed points")
     print("passive terms: " + ", ".join(f"{n}={t:.4g}" for n, t in zip(TERM_NAMES, study.passive)))
@@ -212,7 +253,7 @@ def main(args: Sequence[str] | None = None) -> int:
               + f", J_v={o['J_v']:.4f} (passive {o['J_v_passive']:.4f}); terms/passive: "
               + ", ".join(f"{n}={r:.3f}" for n, r in o["terms_over_passive"].items()))
     print(f"written to {out}")
-    return 0
+    return EXIT_OK
 
 
 if __name__ == "__main__":

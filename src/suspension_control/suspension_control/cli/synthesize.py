@@ -6,8 +6,11 @@ Example::
     synthesize config/design/lti_comfort.yaml --output /tmp/k.yaml
 
 Prints gamma and the criterion terms of each vertex design against the passive car.
-Exit status: 0 written, 2 bad input (file or field named), 1 synthesis failed (nothing
-written).
+Exit status (src/quarter_car_sim/quarter_car_sim/cli.py): 0 written; 2 bad input, nothing
+written (the design file missing, unreadable or invalid, file and field named; an output
+that cannot be written, found before the solve; an ill-posed design); 1 the synthesis
+failed or the file could not be written (nothing written: the file is written to a
+temporary name and renamed).
 """
 from __future__ import annotations
 
@@ -16,10 +19,13 @@ import sys
 from pathlib import Path
 from typing import Sequence
 
+from quarter_car_sim.cli import EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, check_output_file, print_error
+
+PROG = "synthesize"
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="synthesize", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0])
     parser.add_argument("design", help="design YAML (config/design/*.yaml)")
     parser.add_argument("--output", default=None, help="controller file to write (default: the design's output)")
     return parser
@@ -37,30 +43,35 @@ def main(args: Sequence[str] | None = None) -> int:
     from suspension_control.design.static_load import payload_response_m, static_stiffness_n_m
 
     try:
-        spec = load_design(opts.design)
-    except ConfigError as exc:
-        print(f"synthesize: {exc}", file=sys.stderr)
-        return 2
-    output = Path(opts.output) if opts.output else spec.output
-    if output is None:
-        print(f"synthesize: {opts.design}: field 'design.output': missing and no --output given", file=sys.stderr)
-        return 2
+        spec = load_design(opts.design)  # the project's YAML loader refuses devices, huge or binary files
+        output = Path(opts.output) if opts.output else spec.output
+        if output is None:
+            raise UsageError(f"{opts.design}: field 'design.output': missing and no --output given")
+        check_output_file(output, "controller file")
+        if output.resolve() == Path(opts.design).resolve():
+            raise UsageError(f"controller file {output}: is the design file")
+    except (UsageError, ConfigError) as exc:  # found before the solve, which takes seconds
+        print_error(PROG, exc)
+        return EXIT_USAGE
     try:
         controllers, result = synthesize_design(spec)
     except ConfigError as exc:  # e.g. an interpolated LPV design that fails its verification
-        print(f"synthesize: {exc}; nothing written", file=sys.stderr)
-        return 2
+        print_error(PROG, f"{exc}; nothing written")
+        return EXIT_USAGE
     except IllPosedProblemError as exc:
-        print(f"synthesize: {opts.design}: ill-posed design, nothing written: {exc}", file=sys.stderr)
-        return 2
+        print_error(PROG, f"{opts.design}: ill-posed design, nothing written: {exc}")
+        return EXIT_USAGE
     except SynthesisError as exc:
-        print(f"synthesize: {opts.design}: synthesis failed, nothing written: {exc}", file=sys.stderr)
-        return 1
+        print_error(PROG, f"{opts.design}: synthesis failed, nothing written: {exc}")
+        return EXIT_FAILURE
     try:
         save_vertex_controllers(controllers, output)
     except ControllerFileError as exc:
-        print(f"synthesize: {exc}", file=sys.stderr)
-        return 1
+        print_error(PROG, exc)
+        return EXIT_FAILURE
+    except OSError as exc:  # writable at the check; e.g. the disk filled during the solve
+        print_error(PROG, f"controller file {output}: cannot write: {exc.strerror or exc}; nothing written")
+        return EXIT_FAILURE
     units = spec.weights.units
     print(f"synthesize: {spec.name}: {len(controllers.vertices)} vertex controller(s) of order {controllers.n_states}, "
           f"weights in {units.length_unit}/{units.force_unit}")
@@ -93,7 +104,7 @@ def main(args: Sequence[str] | None = None) -> int:
           + ", ".join(f"{1e3 * low:.1f} / {1e3 * final:.1f} mm" for low, final in sags)
           + f" (passive {1e3 * passive_sag[0]:.1f} / {1e3 * passive_sag[1]:.1f} mm)")
     print(f"  written {output} ({controllers.design_hash[:19]}...)")
-    return 0
+    return EXIT_OK
 
 
 if __name__ == "__main__":
