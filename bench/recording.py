@@ -9,6 +9,10 @@
 2. Analysis time of a 60 s run: a synthetic 60 s lockstep bag (written with the library),
    then load + KPIs, and the whole ``analyze`` (figures, report), against the time to only
    read the file.
+3. Cost of the recorder's progress messages per recorded message: the node's message
+   callback (write to the bag, count, publish RecorderProgress at each multiple) timed in
+   this process with progress off (the baseline), every 100 messages (the default) and
+   every message, in the same run, with a subscriber matched.
 
     source ros2_ws/env.sh && python bench/recording.py [--rates 1000 2000 4000] [--seconds 3]
 """
@@ -24,6 +28,8 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+from suspension_control.experiment import claim_domain_id
 
 REPO = Path(__file__).resolve().parents[1]
 RECORDER = REPO / "ros2_ws/install/suspension_control/lib/suspension_control/recorder"
@@ -154,6 +160,53 @@ def analysis_timing(folder: Path) -> None:
           f"whole analyze (figures, report) {full_s:.2f} s = {full_s / read_s:.1f} x the bare read")
 
 
+def progress_cost(folder: Path, messages: int = 20000, repeats: int = 3) -> None:
+    """Per-message time of RecorderNode's callback with progress off / every 100 / every 1 (medians)."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.parameter import Parameter
+    from rclpy.serialization import serialize_message
+    from suspension_msgs.msg import PlantMeasurement, RecorderProgress
+
+    from suspension_control.nodes.recorder_node import PROGRESS_QOS, RecorderNode
+
+    context = Context()
+    rclpy.init(context=context, domain_id=claim_domain_id())
+    rclpy.logging.set_logger_level("recorder", rclpy.logging.LoggingSeverity.WARN)  # no "recording ..." lines
+    topic, type_name, progress_topic = "/bench/measurement", "suspension_msgs/msg/PlantMeasurement", "/bench/progress"
+    listener = rclpy.create_node("bench_progress_listener", context=context)
+    listener.create_subscription(RecorderProgress, progress_topic, lambda msg: None, PROGRESS_QOS)
+    data = serialize_message(PlantMeasurement())
+    cases = (("off (baseline)", "", 100), ("every 100 (default)", progress_topic, 100), ("every 1", progress_topic, 1))
+    times: dict[str, list[float]] = {label: [] for label, _, _ in cases}
+    for run in range(repeats):  # interleaved, so that a noisy moment hits every case alike
+        for label, progress, every in cases:
+            node = RecorderNode(context=context, parameter_overrides=[
+                Parameter("output_path", value=str(folder / f"progress_{run}_{every}_{bool(progress)}.mcap")),
+                Parameter("topics", value=[topic]), Parameter("types", value=[type_name]),
+                Parameter("progress_topic", value=progress), Parameter("progress_every_messages", value=every)])
+            deadline = time.monotonic() + 10.0
+            while progress and listener.count_publishers(progress_topic) < 1 and time.monotonic() < deadline:
+                time.sleep(0.01)
+            start = time.perf_counter()
+            for _ in range(messages):
+                node._on_message(topic, type_name, data)  # the subscription callback's body
+            times[label].append((time.perf_counter() - start) / messages)
+            node.close()
+            node.destroy_node()
+    listener.destroy_node()
+    rclpy.shutdown(context=context)
+    base = float(np.median(times[cases[0][0]]))
+    print(f"\nrecorder progress: callback time per message ({messages} messages, median of {repeats}):")
+    for label, _, every in cases:
+        median = float(np.median(times[label]))
+        print(f"  progress {label:20s} {median * 1e6:6.2f} us/message  ({(median - base) * 1e6:+.2f} us against "
+              "the baseline)")
+    per_publish = float(np.median(times[cases[2][0]])) - base
+    print(f"  one progress message costs about {per_publish * 1e6:.1f} us; every 100 messages that is "
+          f"{per_publish / 100 * 1e6:.2f} us per message")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--publisher", nargs=2, type=float, help=argparse.SUPPRESS)
@@ -161,6 +214,7 @@ def main() -> None:
                         help="messages per second on each of the three topics")
     parser.add_argument("--seconds", type=float, default=3.0)
     parser.add_argument("--skip-recorder", action="store_true")
+    parser.add_argument("--skip-progress", action="store_true")
     args = parser.parse_args()
     if args.publisher:
         publisher(*args.publisher)
@@ -180,6 +234,8 @@ def main() -> None:
                     print(f"  {executor:8s}  {rate:15.0f}  {sum(sent) / elapsed:13.0f}  {'/'.join(map(str, sent)):22s}  "
                           f"{'/'.join(map(str, got)):20s}  {lost} ({lost / sum(sent) * 100:.2f} %)", flush=True)
         analysis_timing(folder)
+        if not args.skip_progress:
+            progress_cost(folder)
 
 
 if __name__ == "__main__":
