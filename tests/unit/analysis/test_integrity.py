@@ -16,7 +16,7 @@ from suspension_control.analysis import analyze_bags, check_bag, load_run
 from suspension_control.analysis.integrity import MAX_STREAMS, SHOWN_RANGES
 from suspension_control.analysis.synthetic import simulate_step, write_synthetic_bag
 from suspension_control.cli.analyze import main as analyze_main
-from suspension_control.recording import BagWriter, QosProfile
+from suspension_control.recording import BagWriter, QosProfile, recover_bag
 from suspension_control.recording.cdr import MessageEncoder
 
 M_TYPE, C_TYPE, S_TYPE = ("suspension_msgs/msg/PlantMeasurement", "suspension_msgs/msg/ForceCommand",
@@ -216,6 +216,27 @@ def test_a_truncated_bag_is_incomplete(tmp_path: Path, runs) -> None:
         check = check_bag(cut)
     assert not check.complete and check.reasons[0].startswith("bag damaged: ")
     assert "file ends inside" in check.verdict and "(and 1 more)" in check.verdict
+
+
+def test_a_recovered_bag_and_recorder_write_errors(tmp_path: Path, runs) -> None:
+    data = runs["complete"].read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: int(len(data) * 0.6)])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        recover_bag(cut, tmp_path / "recovered.mcap")
+    check = check_bag(tmp_path / "recovered.mcap")
+    assert not check.bag_problems and not check.complete
+    assert check.reasons[0] == f"bag recovered from the damaged {cut} (what followed its last complete chunk is lost)"
+    failed = tmp_path / "write_errors.mcap"
+    with BagWriter(failed) as bag:
+        for topic, type_name in ((M_TOPIC, M_TYPE), (C_TOPIC, C_TYPE)):
+            bag.add_topic(topic, type_name)
+        for i, (topic, message) in enumerate(lockstep_messages(range(100))):
+            if topic != S_TOPIC:
+                bag.write(topic, message, 10**18 + i)
+        bag.close({"write_errors": "7"})
+    assert check_bag(failed).reasons == ("the recorder could not write 7 messages",)
 
 
 def test_the_synthetic_run_is_complete(tmp_path: Path) -> None:

@@ -5,7 +5,9 @@ wrong without looking wrong. :func:`check_integrity` looks at the streams as rec
 (:class:`.run_data.RecordedStreams`: file order, duplicates kept) and says whether the
 run is complete, and if not why, one reason per finding:
 
-- the bag is damaged (the reader lost part of the file);
+- the bag is damaged (the reader lost part of the file), was recovered from a damaged file
+  (``recover_bag``: what followed its last complete chunk is lost), or its recorder says it
+  could not write some messages (``write_errors`` in the metadata's ``custom_data``);
 - sequence numbers missing (gaps, with the first few ranges; a run starts at 0);
 - duplicate sequence numbers (a repeated message, or, with different content, another
   publisher or a restarted plant);
@@ -177,6 +179,12 @@ def check_streams(recorded: RecordedStreams, *, mode: str = "", path: str | Path
     if recorded.bag_problems:
         more = f" (and {len(recorded.bag_problems) - 1} more)" if len(recorded.bag_problems) > 1 else ""
         reasons.append(f"bag damaged: {recorded.bag_problems[0]}{more}")
+    if recorded.custom_data.get("recovered_from"):
+        reasons.append(f"bag recovered from the damaged {recorded.custom_data['recovered_from']} "
+                       "(what followed its last complete chunk is lost)")
+    write_errors = recorded.custom_data.get("write_errors", "0")
+    if write_errors not in ("", "0"):
+        reasons.append(f"the recorder could not write {write_errors} messages")
 
     unique = np.unique(seq)
     missing, gaps, ranges = _gaps(unique)

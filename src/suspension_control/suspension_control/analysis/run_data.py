@@ -61,6 +61,9 @@ class RecordedStreams:
     status_updates: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.uint64))
     #: What the reader could not read of the file (empty for an intact bag).
     bag_problems: list[str] = field(default_factory=list)
+    #: The rosbag2 metadata's ``custom_data`` (``recovered_from``: rewritten from a damaged
+    #: bag by ``recover_bag``; ``write_errors``: messages the recorder could not write).
+    custom_data: dict[str, str] = field(default_factory=dict)
 
 
 @dataclass
@@ -183,7 +186,8 @@ def load_run(path: str | Path, label: str | None = None, *, measurement_topic: s
                   contact[keep], flags[keep], backend=str(measurements[0].header.frame_id))
     recorded = RecordedStreams(
         m_topic, sequence, flags, np.array([zlib.crc32(m.data) for m in raw_measurements], dtype=np.uint32),
-        len(bag.topics[m_topic].offered_qos), bag_problems=list(bag.problems))
+        len(bag.topics[m_topic].offered_qos), bag_problems=list(bag.problems),
+        custom_data={str(k): str(v) for k, v in ((bag.rosbag2_metadata() or {}).get("custom_data") or {}).items()})
     run.recorded = recorded
     if c_topic and decoder.can_decode(c_topic):
         commands = [decoder.decode(m) for m in bag.messages if m.topic == c_topic]
