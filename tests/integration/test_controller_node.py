@@ -180,11 +180,11 @@ def test_refuses_to_start_with_a_bad_controller_file(start_process, tmp_path: Pa
     else:
         path, expect, strategy = EXAMPLE_LTI, ["example_lti.yaml", "lpv"], "lpv"
     proc = start_process(controller_argv("lpv.yaml", f"strategy:={strategy}", f"controller_file:={path}"))
-    assert proc.wait(timeout=30) == 1
+    assert proc.wait(timeout=30) == 2  # bad input: the contract of quarter_car_sim.cli
     out = proc.output()
     for word in expect:
         assert word in out, out
-    assert "Traceback" not in out
+    assert "Traceback" not in out and len(out.strip().splitlines()) == 1, out
 
 
 # ----------------------------------------------------------------------------- lockstep
@@ -197,7 +197,8 @@ def test_lockstep_faults_failsafe_and_recovery(start_process, stand_in, tmp_path
     k = 0
     for k in range(200):
         cmd = stand_in.step(k, *sine(k))
-        assert cmd.measurement_sequence == k and not cmd.failsafe and len(cmd.vertex_weights) == 2
+        # Fail-safe from the start until the 20th (recovery_samples) good sample, then the strategy.
+        assert cmd.measurement_sequence == k and cmd.failsafe is (k < 19) and len(cmd.vertex_weights) == 2
         assert math.isclose(sum(cmd.vertex_weights), 1.0) and 0.1 <= cmd.rho <= 0.9
         assert cmd.header.stamp.nanosec == (k * 1_000_000) % 1_000_000_000
     bad_samples = [(math.nan, 0.1, 0.0), (0.0, math.inf, 0.0), (0.0, 0.1, -math.inf), (0.5, 0.1, 0.0)]
@@ -214,7 +215,7 @@ def test_lockstep_faults_failsafe_and_recovery(start_process, stand_in, tmp_path
     flagged = stand_in.wait_status(lambda s: s.updates == 300)  # its window holds the bad samples
     assert flagged.fault_flags & flagged.FAULT_INVALID_MEASUREMENT and "invalid" in flagged.fault_text
     status = stand_in.wait_status(lambda s: s.updates >= 400)
-    assert status.invalid_inputs == len(bad_samples) and status.failsafe_updates == len(bad_samples) + 19
+    assert status.invalid_inputs == len(bad_samples) and status.failsafe_updates == 19 + len(bad_samples) + 19
     assert status.strategy == "lpv" and status.mode == "lockstep" and status.fault_flags == 0
     assert status.controller_file.endswith("lpv.yaml") and status.compute_max_s > 0.0
     assert proc.proc.poll() is None  # never crashed
@@ -227,19 +228,19 @@ def test_lockstep_diverged_state_is_flagged_and_reset(start_process, stand_in, t
                                          "force_limit_n:=50.0", "divergence_force_factor:=1.0",
                                          "anti_windup:=none"))  # conditioning would hold C x near the bound
     stand_in.wait_for_controller()
-    for k in range(10):  # small deflection: |u_hinf| well under 50 N
-        assert not stand_in.step(k, 1e-4, 0.0).failsafe
+    for k in range(130):  # small deflection: |u_hinf| well under 50 N (past the start-up fail-safe and transfer)
+        assert stand_in.step(k, 1e-4, 0.0).failsafe is (k < 19)
     # Held 3 cm (rho 0.3): the lagged (state) term builds up toward 0.03 m * 4,060 N/m = 122 N > 50 N.
-    answers = [stand_in.step(k, 0.03, 0.01) for k in range(10, 110)]
+    answers = [stand_in.step(k, 0.03, 0.01) for k in range(130, 230)]
     first = next(i for i, a in enumerate(answers) if a.failsafe)
     assert 0 < first < 60 and answers[first].force_n == pytest.approx(-15.0)
     status = stand_in.wait_status(lambda s: s.fault_flags & s.FAULT_STATE_DIVERGED, timeout_s=10.0)
     assert "diverged" in status.fault_text and status.failsafe_updates >= 19
-    for k in range(110, 310):
+    for k in range(230, 430):
         stand_in.step(k, 1e-4, 0.0)
-    status = stand_in.wait_status(lambda s: s.updates >= 300)
+    status = stand_in.wait_status(lambda s: s.updates >= 400)
     assert not status.failsafe_active and status.fault_flags == 0
-    cmd = stand_in.step(310, 1e-4, 0.0)
+    cmd = stand_in.step(430, 1e-4, 0.0)
     assert not cmd.failsafe and abs(cmd.force_n) < 1.0  # state reset: back in control from zero
     assert proc.proc.poll() is None
 
@@ -250,7 +251,7 @@ def test_parameter_changes_refused_or_applied_bumplessly(start_process, stand_in
     stand_in.wait_for_controller()
     forces = [stand_in.step(k, *sine(k)).force_n for k in range(200)]
     refused = {
-        "force_limit_n": 1e9,                          # out of its declared range
+        "force_limit_n": 1e9,                          # read-only (safety), and out of its declared range
         "rho_min": 0.95,                               # in range, but above rho_max
         "mode": "realtime",                            # read-only at run time
         "strategy": "bogus",                           # not a strategy
@@ -269,7 +270,7 @@ def test_parameter_changes_refused_or_applied_bumplessly(start_process, stand_in
     assert not result.successful and "transfer" in result.reason
     forces += [stand_in.step(k, *sine(k)).force_n for k in range(300, 600)]
     steps = np.abs(np.diff(forces))
-    own_motion = steps[:299].max()
+    own_motion = steps[120:299].max()  # the law alone (after the start-up fail-safe and transfer)
     bound = 2 * 3000.0 * 1e-3 / 0.1
     assert steps[299:].max() <= own_motion + bound
     passive = [-4000.0 * sine(k)[1] for k in range(600)]

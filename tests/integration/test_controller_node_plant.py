@@ -59,6 +59,13 @@ class Listener:
             if not took:
                 time.sleep(0.0002)
 
+    def wait_for(self, count: int, timeout_s: float = 60.0) -> None:
+        """Wait until ``count`` commands and measurements were taken (the plant has exited: only delivery)."""
+        deadline = time.monotonic() + timeout_s
+        while min(len(self._raw["command"]), len(self._raw["measurement"])) < count:
+            assert time.monotonic() < deadline, {key: len(raw) for key, raw in self._raw.items()}
+            time.sleep(0.02)
+
     def close(self) -> None:
         """Stop taking, decode what was received."""
         from rclpy.serialization import deserialize_message
@@ -97,7 +104,7 @@ def test_lpv_against_the_two_dof_plant_schedules_on_the_bump(start_process, list
     summary = plant.output()
     assert re.search(r"\btimeouts=0\b", summary), summary        # every step answered in time
     assert re.search(r"\bmeasurements=4001\b", summary), summary
-    time.sleep(0.5)
+    listener.wait_for(4001)
     assert controller.proc.poll() is None, controller.output()
     listener.close()
     commands = listener.commands
@@ -105,7 +112,8 @@ def test_lpv_against_the_two_dof_plant_schedules_on_the_bump(start_process, list
     assert sorted(commands) == list(range(4001)) and sorted(listener.measurements) == list(range(4001))
     for k, cmd in commands.items():
         assert cmd.header.stamp.sec * 1_000_000_000 + cmd.header.stamp.nanosec == k * 1_000_000
-        assert not cmd.failsafe and math.isclose(sum(cmd.vertex_weights), 1.0)
+        # Fail-safe from the start until the 20th (recovery_samples) good measurement.
+        assert cmd.failsafe is (k < 19) and math.isclose(sum(cmd.vertex_weights), 1.0)
     rho = {k: cmd.rho for k, cmd in commands.items()}
     before = [rho[k] for k in range(0, 1000) if k in rho]          # bump starts at t = 1 s
     during = [rho[k] for k in range(1000, 1300) if k in rho]
@@ -162,7 +170,7 @@ def test_two_input_controller_against_the_two_dof_plant_applies_the_file_law(
     assert plant.wait(timeout=120) == 0, plant.output()
     summary = plant.output()
     assert re.search(r"\btimeouts=0\b", summary) and re.search(r"\bmeasurements=4001\b", summary), summary
-    time.sleep(0.5)
+    listener.wait_for(4001)
     assert controller.proc.poll() is None, controller.output()
     listener.close()
     commands, measurements = listener.commands, listener.measurements
@@ -176,7 +184,8 @@ def test_two_input_controller_against_the_two_dof_plant_applies_the_file_law(
         forces.append(float((k_d.C @ x + k_d.D @ y)[0, 0]) - 1500.0 * m.deflection_rate_m_s)
         without_accel.append(float(k_d.D[0, 0]) * m.deflection_m - 1500.0 * m.deflection_rate_m_s)
         x = k_d.A @ x + k_d.B @ y
-        assert not commands[k].failsafe and math.isnan(commands[k].rho) and list(commands[k].vertex_weights) == [1.0]
+        assert commands[k].failsafe is (k < 19)  # from the start until the 20th (recovery_samples) good one
+        assert math.isnan(commands[k].rho) and list(commands[k].vertex_weights) == [1.0]
         if k:  # lockstep: the plant applied the previous command over the step that ends at sample k
             assert m.applied_force_n == pytest.approx(commands[k - 1].force_n, rel=1e-12, abs=1e-9)
     got = np.array([commands[k].force_n for k in range(4001)])

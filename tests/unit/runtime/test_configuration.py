@@ -5,7 +5,9 @@ from pathlib import Path
 import pytest
 import yaml
 
-from suspension_control.runtime.configuration import PARAMETERS, SPECS, SetupError, build_controller, check_value
+from suspension_control.runtime.configuration import (PARAMETERS, SPECS, BackgroundBuilder, SetupError,
+                                                      build_controller, check_runtime_change, check_value,
+                                                      jump_limit_samples, runtime_envelope)
 from suspension_control.runtime.strategies import HinfStrategy, LeakyIntegrator, PassiveStrategy, SkyhookStrategy
 
 REPO = Path(__file__).resolve().parents[3]
@@ -122,3 +124,122 @@ def test_two_input_file_builds_and_bad_inputs_are_refused(tmp_path: Path, accele
     with pytest.raises(SetupError) as err:
         build_controller({"strategy": "lti", "controller_file": str(bad)}, base_dir=REPO)
     assert str(bad) in str(err.value) and "inputs[1]" in str(err.value) and "sprung_jerk_m_s3" in str(err.value)
+
+
+# ----------------------------------------------------------------------------- safety parameters at run time
+
+#: The safety net: read-only at run time, or changed only in the conservative direction.
+READ_ONLY_SAFETY = ("force_limit_n", "failsafe_damping_n_s_m")
+AT_MOST_START = ("stale_timeout_s", "deflection_margin_m", "max_deflection_rate_m_s", "max_sprung_accel_m_s2",
+                 "divergence_force_factor")
+AT_LEAST_START = ("recovery_samples", "transfer_time_s")
+
+
+def test_safety_parameters_are_read_only_or_tighten_only() -> None:
+    for name in READ_ONLY_SAFETY:
+        assert not SPECS[name].runtime and "read-only at run time" in SPECS[name].description, name
+    for name in AT_MOST_START + AT_LEAST_START:
+        spec = SPECS[name]
+        assert spec.runtime and spec.envelope and "the start value is the bound" in spec.description, name
+    assert {s.name for s in PARAMETERS if s.envelope} == set(AT_MOST_START + AT_LEAST_START)
+
+
+@pytest.mark.parametrize("name, start, allowed, refused", [
+    ("max_deflection_rate_m_s", 5.0, [0.01, 1.0, 5.0], [5.5, 100.0]),
+    ("max_sprung_accel_m_s2", 200.0, [1.0, 200.0], [1e5]),
+    ("deflection_margin_m", 0.02, [0.0, 0.01], [0.03, 1.0]),
+    ("stale_timeout_s", 0.02, [0.001, 0.02], [0.05, 10.0]),
+    ("divergence_force_factor", 10.0, [1.0, 10.0], [11.0, 1e6]),
+    ("recovery_samples", 20, [20, 1000], [19, 1]),
+    ("transfer_time_s", 0.1, [0.1, 5.0], [0.05, 0.0]),
+])
+def test_runtime_envelope_fixed_at_start(name: str, start, allowed: list, refused: list) -> None:
+    spec = SPECS[name]
+    for value in allowed:
+        assert check_runtime_change(spec, start, value) is None, value
+    for value in refused:
+        reason = check_runtime_change(spec, start, value)
+        assert reason and name in reason and str(start) in reason and "envelope" in reason, reason
+
+
+def test_read_only_safety_parameters_are_refused_naming_them() -> None:
+    for name, value in (("force_limit_n", 1e5), ("force_limit_n", 10.0), ("failsafe_damping_n_s_m", 0.0)):
+        reason = check_runtime_change(SPECS[name], SPECS[name].default, value)
+        assert reason and name in reason and "read-only" in reason
+    assert runtime_envelope(SPECS["strategy"], "lpv") is None
+    assert check_runtime_change(SPECS["rho_min"], 0.1, 0.5) is None  # not a safety parameter
+
+
+def test_jump_limit_is_the_stale_timeout_in_samples() -> None:
+    assert jump_limit_samples({"stale_timeout_s": 0.02, "sample_time_s": 1e-3}) == 20
+    assert jump_limit_samples({"stale_timeout_s": 1e-3, "sample_time_s": 1e-2}) == 1
+
+
+# ----------------------------------------------------------------------------- run-time builds
+
+
+def test_background_build_returns_the_setup_or_its_refusal() -> None:
+    builder = BackgroundBuilder(30.0)
+    setup = builder.build({"strategy": "passive"}, base_dir=REPO)
+    assert isinstance(setup.strategy, PassiveStrategy)
+    with pytest.raises(SetupError, match="nowhere.yaml"):
+        builder.build({"strategy": "lti", "controller_file": "nowhere.yaml"}, "parameter 'controller_file'",
+                      base_dir=REPO)
+
+
+def test_background_build_times_out_and_refuses_while_the_late_one_runs() -> None:
+    """The shipped LPV file takes far more than 1 ms to load and build (about 0.3 s here)."""
+    builder = BackgroundBuilder(1e-3)
+    lpv = params_of("lpv")
+    with pytest.raises(SetupError) as err:
+        builder.build(lpv, "parameter 'controller_file' (lpv.yaml)", base_dir=REPO)
+    assert "controller_file" in str(err.value) and "load_timeout_s" in str(err.value)
+    if builder.busy:  # normally; it may have ended meanwhile on an idle machine
+        with pytest.raises(SetupError, match="still loading"):
+            builder.build({"strategy": "passive"}, base_dir=REPO)
+    builder._late.join(60.0)
+    assert not builder.busy
+    assert isinstance(builder.build({"strategy": "passive"}, base_dir=REPO).strategy, PassiveStrategy)
+
+
+@pytest.mark.parametrize("kind", ["alias_bomb", "dev_zero", "fifo", "too_big"])
+def test_hostile_controller_files_are_refused_at_once(tmp_path: Path, kind: str) -> None:
+    """What a run-time controller_file may point at: refused naming the file, before any work."""
+    import os
+    import tracemalloc
+    from quarter_car_sim.vehicle import MAX_YAML_FILE_BYTES
+    if kind == "alias_bomb":
+        path = tmp_path / "bomb.yaml"
+        path.write_text(billion_laughs())
+    elif kind == "dev_zero":
+        path = Path("/dev/zero")
+    elif kind == "fifo":
+        path = tmp_path / "fifo.yaml"
+        os.mkfifo(path)
+    else:
+        path = tmp_path / "big.yaml"
+        path.write_text("x: [" + "0," * (MAX_YAML_FILE_BYTES // 2) + "0]\n")
+    tracemalloc.start()
+    try:
+        with pytest.raises(SetupError) as err:
+            BackgroundBuilder(30.0).build({"strategy": "lpv", "controller_file": str(path)}, base_dir=REPO)
+        _, peak_bytes = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    message = str(err.value)
+    assert str(path) in message and "\n" not in message
+    # Refused before anything is built from the file: the bomb would take gigabytes.
+    assert peak_bytes < 4 * MAX_YAML_FILE_BYTES
+    assert {"alias_bomb": "aliases", "dev_zero": "character device", "fifo": "FIFO",
+            "too_big": "MAX_YAML_FILE_BYTES"}[kind] in message
+
+
+def billion_laughs() -> str:
+    """The classic: 9 levels of 9 aliases, under 400 bytes, 9**9 strings once expanded."""
+    text = 'a: &a ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]\n'
+    previous = "a"
+    for name in "bcdefghi":
+        text += f"{name}: &{name} [" + ",".join([f"*{previous}"] * 9) + "]\n"
+        previous = name
+    assert len(text) < 400
+    return text

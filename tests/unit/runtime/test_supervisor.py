@@ -6,8 +6,9 @@ import pytest
 
 from suspension_control.runtime.scheduling import DeflectionScheduler, ScheduleSettings
 from suspension_control.runtime.strategies import HinfStrategy, PassiveStrategy
-from suspension_control.runtime.supervisor import (FAULT_FORCE_SATURATED, FAULT_INVALID_MEASUREMENT,
-                                                   FAULT_STALE_MEASUREMENT, FAULT_STATE_DIVERGED,
+from suspension_control.runtime.supervisor import (FAULT_FORCE_SATURATED, FAULT_IMPLAUSIBLE_STAMP,
+                                                   FAULT_INPUT_INTERRUPTED, FAULT_INVALID_MEASUREMENT,
+                                                   FAULT_SEQUENCE, FAULT_STALE_MEASUREMENT, FAULT_STATE_DIVERGED,
                                                    ControllerRuntime, RuntimeSettings, describe_faults)
 
 SETTINGS = RuntimeSettings(force_limit_n=3000.0, failsafe_damping_n_s_m=1500.0, recovery_samples=20,
@@ -29,8 +30,11 @@ def test_messages_constants_match_the_core() -> None:
     pytest.importorskip("suspension_msgs")
     from suspension_msgs.msg import ControllerStatus
     assert (ControllerStatus.FAULT_INVALID_MEASUREMENT, ControllerStatus.FAULT_STALE_MEASUREMENT,
-            ControllerStatus.FAULT_STATE_DIVERGED, ControllerStatus.FAULT_FORCE_SATURATED) == (
-        FAULT_INVALID_MEASUREMENT, FAULT_STALE_MEASUREMENT, FAULT_STATE_DIVERGED, FAULT_FORCE_SATURATED)
+            ControllerStatus.FAULT_STATE_DIVERGED, ControllerStatus.FAULT_FORCE_SATURATED,
+            ControllerStatus.FAULT_SEQUENCE, ControllerStatus.FAULT_INPUT_INTERRUPTED,
+            ControllerStatus.FAULT_IMPLAUSIBLE_STAMP) == (
+        FAULT_INVALID_MEASUREMENT, FAULT_STALE_MEASUREMENT, FAULT_STATE_DIVERGED, FAULT_FORCE_SATURATED,
+        FAULT_SEQUENCE, FAULT_INPUT_INTERRUPTED, FAULT_IMPLAUSIBLE_STAMP)
 
 
 @pytest.mark.parametrize("sky", [(), (2000.0, 800.0)], ids=["deflection", "deflection+accel"])
@@ -46,7 +50,7 @@ def test_invalid_measurement_gives_failsafe_damping_then_recovers(vertex_set_fac
     runtime = ControllerRuntime(strategy, SETTINGS)
     for k in range(100):
         runtime.step(*sine(k))
-    assert not runtime.failsafe
+    assert not runtime.failsafe  # past the start-up fail-safe (19 samples; its transfer ends at 119)
     force = runtime.step(*bad)
     assert np.all(np.isfinite(strategy.controller.state))
     assert runtime.failsafe and runtime.fault_flags & FAULT_INVALID_MEASUREMENT
@@ -59,7 +63,61 @@ def test_invalid_measurement_gives_failsafe_damping_then_recovers(vertex_set_fac
         assert runtime.failsafe and runtime.fault_flags == 0
     runtime.step(*sine(120))
     assert not runtime.failsafe and runtime.transfer_in_progress
-    assert runtime.failsafe_updates == 20
+    assert runtime.failsafe_updates == 19 + 20  # the start (19 samples), the fault and its 19 good samples
+
+
+def started(runtime: ControllerRuntime, first: int = 0) -> int:
+    """Step ``runtime`` past its start-up fail-safe and transfer; the next sample index."""
+    k = first
+    while runtime.failsafe or runtime.transfer_in_progress:
+        runtime.step(*sine(k))
+        k += 1
+    return k
+
+
+def test_start_is_failsafe_then_the_strategy_fades_in(vertex_set_factory) -> None:
+    """A (re)started controller: the passive law for recovery_samples - 1 samples, then a bounded ramp."""
+    vertex_set = vertex_set_factory([20000.0, 5000.0], direct_n_m=50000.0)  # u = D y far from the passive force
+    runtime = ControllerRuntime(lpv(vertex_set), SETTINGS)
+    assert runtime.failsafe and not runtime.transfer_in_progress
+    samples = [(0.03 + 0.01 * math.sin(k * 0.01), 0.2 * math.cos(k * 0.01), 0.0) for k in range(400)]
+    forces = []
+    for k, sample in enumerate(samples):
+        forces.append(runtime.step(*sample))
+        if k < 19:
+            assert runtime.failsafe and forces[-1] == pytest.approx(-1500.0 * sample[1])
+    assert not runtime.failsafe and runtime.failsafe_updates == 19
+    # The law the controller fades into, alone from a reset state at the same sample (clipped
+    # to the bound and conditioned on it, as the runtime does with the strategy).
+    law, own = lpv(vertex_set), []
+    for sample in samples[19:]:
+        applied = min(max(law.compute(*sample), -3000.0), 3000.0)
+        law.commit(applied)
+        own.append(applied)
+    bound = 2 * SETTINGS.force_limit_n * SETTINGS.sample_time_s / SETTINGS.transfer_time_s
+    own_motion = max(np.abs(np.diff(own)).max(), 1500.0 * np.abs(np.diff([s[1] for s in samples])).max())
+    assert np.abs(np.diff(forces)).max() <= own_motion + bound + 1e-9
+    # Without the fade-in the command would jump from the passive force to the law's at once.
+    assert abs(own[0] - forces[18]) > 5 * (own_motion + bound)
+    assert forces[19 + 100:] == pytest.approx(own[100:])  # the law in full after transfer_time_s
+
+
+@pytest.mark.parametrize("faults, failsafe", [(FAULT_INPUT_INTERRUPTED, True), (FAULT_SEQUENCE, False),
+                                              (FAULT_IMPLAUSIBLE_STAMP, False)])
+def test_input_faults_of_the_caller(vertex_set_factory, faults: int, failsafe: bool) -> None:
+    """An interrupted input (sequence jump, plant fail-safe) is a fail-safe fault; the others are reported."""
+    runtime = ControllerRuntime(lpv(vertex_set_factory([20000.0, 5000.0])), SETTINGS)
+    k = started(runtime)
+    force = runtime.step(*sine(k), False, faults)
+    assert runtime.fault_flags & faults and runtime.failsafe is failsafe
+    assert runtime.interrupted_inputs == (1 if failsafe else 0)
+    if failsafe:
+        assert force == pytest.approx(-1500.0 * sine(k)[1])
+        for i in range(1, 21):  # the recovery_samples-th good one after the fault: the strategy again
+            runtime.step(*sine(k + i))
+            assert runtime.failsafe is (i < 20)
+        assert runtime.transfer_in_progress  # recovery through the transfer
+    assert runtime.take_window_faults() & faults
 
 
 def test_stale_measurement_uses_last_valid_rate(vertex_set_factory) -> None:

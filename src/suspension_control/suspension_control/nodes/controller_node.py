@@ -5,14 +5,25 @@
 Subscribes to PlantMeasurement, publishes ForceCommand and ControllerStatus (topics
 and QoS: docs/interfaces.md). The numerical work is in ``suspension_control.runtime``;
 this node declares the parameters, converts messages and owns the loop (docs/controller.md).
-Refuses to start (exit code 1, message naming the file or parameter and the problem)
-when the configuration is invalid.
+
+Threads: the main thread spins the node's executor (parameter services; the status timer
+in real time). The measurements are answered in a thread of their own, which takes them
+from the subscription of a helper node that no executor spins: the 1 kHz loop in real
+time, a wait on the subscription in lockstep. So a parameter change, which waits for its
+files to load and its law to build (in a third thread, at most ``load_timeout_s``), never
+holds up an answer; the threads share only the interpreter lock (the switch interval is
+:data:`SWITCH_INTERVAL_S`).
+
+The command-line contract of :mod:`quarter_car_sim.cli`: a bad params file, an unknown
+parameter, a bad value or an invalid file refuse to start with one line naming it, exit
+code 2; Ctrl-C and SIGTERM stop it with exit code 0.
 """
 from __future__ import annotations
 
 import math
 import os
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Any, Optional
@@ -20,48 +31,96 @@ from typing import Any, Optional
 import rclpy
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
+from rclpy.exceptions import ParameterException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from suspension_msgs.msg import ControllerStatus, ForceCommand, PlantMeasurement
 
+from quarter_car_sim.cli import (EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, init_ros, one_line, print_error,
+                                 refuse_unknown_parameters)
 from suspension_control.nodes.executors import make_executor, spin_until_shutdown
-from suspension_control.runtime.configuration import (PARAMETERS, SPECS, SetupError, build_controller,
-                                                      check_value)
+from suspension_control.runtime.configuration import (PARAMETERS, SPECS, BackgroundBuilder, SetupError,
+                                                      build_controller, check_runtime_change, check_value,
+                                                      jump_limit_samples, runtime_envelope)
 from suspension_control.runtime.loop import PeriodicLoop, WindowStatistics
-from suspension_control.runtime.supervisor import ControllerRuntime, describe_faults
+from suspension_control.runtime.sequence import COUNTER_MAX, DUPLICATE, JUMP, SequenceMonitor, sequence_advance
+from suspension_control.runtime.supervisor import (FAULT_IMPLAUSIBLE_STAMP, FAULT_INPUT_INTERRUPTED, FAULT_SEQUENCE,
+                                                   ControllerRuntime, describe_faults)
 
+PROGRAM = "controller_node"
 DATA_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=2000,
                       durability=DurabilityPolicy.VOLATILE)
 STATUS_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=10)
+#: The interpreter's thread switch interval in this process [s] (Python's default is 5 ms).
+#: A thread waiting for the interpreter lock gets it after at most about this long, so a
+#: file being loaded for a run-time change delays an answer by about this much, not by up
+#: to 5 ms per wake-up (docs/controller.md "Run-time changes").
+SWITCH_INTERVAL_S = 2e-4
+#: Plant flags meaning that the plant applied its own fail-safe force over the previous
+#: step, not our command: the controller's state no longer matches what the car got.
+PLANT_FAILSAFE_FLAGS = PlantMeasurement.FLAG_FAILSAFE_ACTIVE | PlantMeasurement.FLAG_LOCKSTEP_TIMEOUT
+#: Longest the lockstep answering thread waits on the subscription before it looks at the
+#: stop request and the context again [ns].
+_ANSWER_WAIT_NS = 100_000_000
 
 
-def _descriptor(spec) -> ParameterDescriptor:
+def _descriptor(spec, start_value: Any = None) -> ParameterDescriptor:
+    """The ROS descriptor of ``spec``; with ``start_value``, its range narrowed to the run-time envelope."""
     text = spec.description + (f" (one of: {', '.join(spec.choices)})" if spec.choices else "")
     descriptor = ParameterDescriptor(description=text, read_only=not spec.runtime)
-    if spec.low is not None and isinstance(spec.default, float):
-        descriptor.floating_point_range = [FloatingPointRange(from_value=float(spec.low), to_value=float(spec.high))]
-    elif spec.low is not None and isinstance(spec.default, int):
-        descriptor.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high), step=1)]
+    low, high = spec.low, spec.high
+    envelope = runtime_envelope(spec, start_value) if start_value is not None else None
+    if envelope is not None:
+        low, high = envelope
+        descriptor.additional_constraints = (f"run-time envelope [{low}, {high}], fixed at start "
+                                             f"(the start value {start_value} is the bound)")
+    if low is not None and isinstance(spec.default, float):
+        descriptor.floating_point_range = [FloatingPointRange(from_value=float(low), to_value=float(high))]
+    elif low is not None and isinstance(spec.default, int):
+        descriptor.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=1)]
     if spec.choices:
         descriptor.additional_constraints = "one of: " + ", ".join(spec.choices)
     return descriptor
 
 
+def _counter(value: int) -> int:
+    """A count as a ControllerStatus uint64 (saturated: never an exception on publication)."""
+    return value if value <= COUNTER_MAX else COUNTER_MAX
+
+
 class ControllerNode(Node):
-    """The controller node (see the module docstring)."""
+    """The controller node (see the module docstring).
+
+    Raises
+    ------
+    UsageError, SetupError, rclpy.exceptions.ParameterException
+        An unknown parameter, a bad value or an invalid file (exit code 2 in :func:`main`).
+    """
 
     def __init__(self, **kwargs: Any) -> None:
-        super().__init__("controller_node", **kwargs)
+        super().__init__(PROGRAM, **kwargs)
         for spec in PARAMETERS:
             self.declare_parameter(spec.name, spec.default, _descriptor(spec))
+        # The overrides apply to every node of the process (-p): this node is the one to check.
+        refuse_unknown_parameters(self)
         self._values = {spec.name: self.get_parameter(spec.name).value for spec in PARAMETERS}
+        self._start_values = dict(self._values)  # the run-time envelopes' bounds
+        for spec in PARAMETERS:
+            if spec.envelope:
+                descriptor = _descriptor(spec, self._start_values[spec.name])
+                descriptor.type = self.describe_parameter(spec.name).type
+                self.set_descriptor(spec.name, descriptor)
         self._base_dir = Path(os.environ.get("SUSPENSION_ROOT", os.getcwd()))
         setup = build_controller(self._values, base_dir=self._base_dir)  # SetupError: refuse to start
         self._vehicle = setup.vehicle
         self._controller_file = setup.controller_file
+        self._builder = BackgroundBuilder(self._values["load_timeout_s"])
         self.runtime = ControllerRuntime(setup.strategy, setup.settings)
         self._mode = self._values["mode"]
         self._stale_timeout_ns = int(self._values["stale_timeout_s"] * 1e9)
+        self.sequences = SequenceMonitor(setup.settings.sample_time_s, jump_limit_samples(self._values))
+        self._applied_sequence: Optional[int] = None
         # Periods, and the whole cycle (taking the measurement, update, DDS publish) per update:
         self.statistics = WindowStatistics()
         # Compute time of one update, as reported: schedule, blend, state update, message.
@@ -71,70 +130,125 @@ class ControllerNode(Node):
         self._command_header = self._command.header
         self._latest: Optional[PlantMeasurement] = None
         self._latest_ns = 0
-        self._last_sequence: Optional[int] = None
         self._last_update_ns: Optional[int] = None
-        self._sequence_gaps = 0
         self._errors = 0
         self._command_pub = self.create_publisher(ForceCommand, self._values["command_topic"], DATA_QOS)
         self._status_pub = self.create_publisher(ControllerStatus, self._values["status_topic"], STATUS_QOS)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         status_period_s = 1.0 / self._values["status_rate_hz"]
+        self._status_every = max(1, round(status_period_s / setup.settings.sample_time_s))
+        # The answering thread takes the measurements itself, from a subscription of a helper
+        # node that no executor spins: no executor callback per sample, and nothing the
+        # parameter services do can hold it up.
+        self._reader_node = rclpy.create_node(self.get_name() + "_measurement_reader", context=self.context,
+                                              namespace=self.get_namespace())
+        self._reader = self._reader_node.create_subscription(
+            PlantMeasurement, self._values["measurement_topic"], lambda _msg: None, DATA_QOS)
         self.loop: Optional[PeriodicLoop] = None
-        self._reader_node = None
+        self._answering: Optional[threading.Thread] = None
+        self._stop_answering = threading.Event()
         if self._mode == "lockstep":
-            self._status_every = max(1, round(status_period_s / setup.settings.sample_time_s))
-            self.create_subscription(PlantMeasurement, self._values["measurement_topic"], self._on_lockstep, DATA_QOS)
+            self._answering = threading.Thread(target=self._answer_lockstep, name="controller-lockstep", daemon=True)
+            self._answering.start()
         else:
-            # The loop thread takes the measurements itself, from a subscription of a helper node
-            # that no executor spins: no executor callback per sample, in another thread,
-            # competing with the loop for the interpreter lock.
-            self._reader_node = rclpy.create_node(self.get_name() + "_measurement_reader", context=self.context,
-                                                  namespace=self.get_namespace())
-            self._reader = self._reader_node.create_subscription(
-                PlantMeasurement, self._values["measurement_topic"], lambda _msg: None, DATA_QOS)
             self.create_timer(status_period_s, self._publish_status_safely)
             self.loop = PeriodicLoop(setup.settings.sample_time_s, self._realtime_update, self.statistics)
             self.loop.start()
         for note in setup.notes:
             self.get_logger().info(note)
         self.get_logger().info(f"strategy {self._values['strategy']} ({self._controller_file or 'no file'}), "
-                               f"mode {self._mode}, force limit {setup.settings.force_limit_n} N")
+                               f"mode {self._mode}, force limit {setup.settings.force_limit_n} N; fail-safe until "
+                               f"{setup.settings.recovery_samples} good measurements, then a "
+                               f"{setup.settings.transfer_time_s} s transfer")
 
     # --- measurements and updates -------------------------------------------------
+    def _input_faults(self, msg: PlantMeasurement) -> int:
+        """Faults of the measurement about to be applied: plant fail-safe, jump since the last update."""
+        faults = FAULT_INPUT_INTERRUPTED if msg.flags & PLANT_FAILSAFE_FLAGS else 0
+        sequence = msg.sequence
+        # More plant time since the previous update than a stale input (a stopped and resumed
+        # controller, a plant that restarted): the state no longer follows the plant.
+        if sequence_advance(sequence, self._applied_sequence) > self.sequences.jump_limit:
+            faults |= FAULT_INPUT_INTERRUPTED
+        self._applied_sequence = sequence
+        return faults
+
     def _realtime_update(self) -> None:
         handle, msg_type = self._reader.handle, self._reader.msg_type
-        while True:  # drain: keep the newest sample
+        sequences = self.sequences
+        faults = 0
+        while True:  # drain: keep the newest sample in order
             taken = handle.take_message(msg_type, False)
             if taken is None:
                 break
-            self._latest = taken[0]
+            msg = taken[0]
+            kind = sequences.observe(msg.sequence)
+            if kind:
+                faults |= FAULT_SEQUENCE
+                if kind == DUPLICATE:
+                    continue
+                if kind == JUMP:  # not followed before the next sample confirms it
+                    faults |= FAULT_INPUT_INTERRUPTED
+                    continue
+            if not sequences.stamp_plausible(msg.sequence, msg.header.stamp.sec, msg.header.stamp.nanosec):
+                faults |= FAULT_IMPLAUSIBLE_STAMP
+            self._latest = msg
             self._latest_ns = time.monotonic_ns()
         msg = self._latest
         if msg is None:  # nothing to answer before the plant starts
             return
         stale = time.monotonic_ns() - self._latest_ns > self._stale_timeout_ns
-        self._update(msg, stale)
+        self._update(msg, stale, faults | self._input_faults(msg))
+
+    def _answer_lockstep(self) -> None:
+        """The lockstep answering thread: wait on the subscription, answer each measurement."""
+        handle, msg_type = self._reader.handle, self._reader.msg_type
+        wait_set = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, self.context.handle)
+        stop = self._stop_answering
+        answer = self._on_lockstep
+        try:
+            while not stop.is_set() and self.context.ok():
+                wait_set.clear_entities()
+                wait_set.add_subscription(handle)
+                wait_set.wait(_ANSWER_WAIT_NS)
+                while not stop.is_set():
+                    taken = handle.take_message(msg_type, False)
+                    if taken is None:
+                        break
+                    answer(taken[0])
+        except Exception as exc:  # noqa: BLE001 - at shutdown the wait set may go invalid
+            if self.context.ok() and not stop.is_set():
+                self.get_logger().error(f"lockstep answering stopped: {exc!r}")
 
     def _on_lockstep(self, msg: PlantMeasurement) -> None:
         start = time.monotonic_ns()
         try:
-            if self._last_sequence is not None and msg.sequence > self._last_sequence + 1:
-                self._sequence_gaps += msg.sequence - self._last_sequence - 1
-            self._last_sequence = msg.sequence
-            self._update(msg, False)
+            sequences = self.sequences
+            kind = sequences.observe(msg.sequence)
+            faults = 0
+            if kind:
+                faults = FAULT_SEQUENCE
+                if kind == DUPLICATE:  # answered already: a second update would step the state twice
+                    self.runtime.window_fault_flags |= FAULT_SEQUENCE
+                    return
+                if kind == JUMP:  # answered (a restarted plant waits for it), in fail-safe
+                    faults |= FAULT_INPUT_INTERRUPTED
+            if not sequences.stamp_plausible(msg.sequence, msg.header.stamp.sec, msg.header.stamp.nanosec):
+                faults |= FAULT_IMPLAUSIBLE_STAMP
+            self._update(msg, False, faults | self._input_faults(msg))
             finish = time.monotonic_ns()
             last = self._last_update_ns
             self.statistics.record((start - last) * 1e-9 if last is not None else float("nan"), (finish - start) * 1e-9)
             self._last_update_ns = start
             if self.runtime.updates % self._status_every == 0:
                 self._publish_status(msg.header.stamp)
-        except Exception as exc:  # noqa: BLE001 - never let an exception escape a callback
+        except Exception as exc:  # noqa: BLE001 - never let an exception end the answering thread
             self._report_error(exc)
 
-    def _update(self, msg: PlantMeasurement, stale: bool) -> None:
+    def _update(self, msg: PlantMeasurement, stale: bool, faults: int) -> None:
         start = time.monotonic_ns()
         runtime = self.runtime
-        force = runtime.step(msg.deflection_m, msg.deflection_rate_m_s, msg.sprung_accel_m_s2, stale)
+        force = runtime.step(msg.deflection_m, msg.deflection_rate_m_s, msg.sprung_accel_m_s2, stale, faults)
         # Fewer lookups (each costs with the cold caches of the 1 kHz loop): the reused
         # command's header, and the strategy's rho and alpha read directly (not through the
         # runtime's properties); the strategy is read after step(), which may switch it.
@@ -159,6 +273,7 @@ class ControllerNode(Node):
 
     def _publish_status(self, stamp) -> None:
         runtime = self.runtime
+        sequences = self.sequences
         (p_mean, p_p99, p_max), _cycle = self.statistics.take()
         _period, (c_mean, c_p99, c_max) = self.compute_statistics.take()
         status = ControllerStatus()
@@ -171,12 +286,19 @@ class ControllerNode(Node):
         status.force_n = runtime.force_n
         status.period_mean_s, status.period_p99_s, status.period_max_s = p_mean, p_p99, p_max
         status.compute_mean_s, status.compute_p99_s, status.compute_max_s = c_mean, c_p99, c_max
-        status.updates = runtime.updates
-        status.missed_periods = self.loop.missed_periods if self.loop is not None else self._sequence_gaps
-        status.stale_inputs = runtime.stale_inputs
-        status.invalid_inputs = runtime.invalid_inputs
-        status.saturated_updates = runtime.saturated_updates
-        status.failsafe_updates = runtime.failsafe_updates
+        status.updates = _counter(runtime.updates)
+        status.missed_periods = _counter(self.loop.missed_periods if self.loop is not None else sequences.gap_samples)
+        status.stale_inputs = _counter(runtime.stale_inputs)
+        status.invalid_inputs = _counter(runtime.invalid_inputs)
+        status.saturated_updates = _counter(runtime.saturated_updates)
+        status.failsafe_updates = _counter(runtime.failsafe_updates)
+        status.sequence_gaps = _counter(sequences.gap_samples)
+        status.duplicate_measurements = _counter(sequences.duplicates)
+        status.backward_jumps = _counter(sequences.backward_jumps)
+        status.forward_jumps = _counter(sequences.forward_jumps)
+        status.sequence_wraps = _counter(sequences.wraps)
+        status.implausible_stamps = _counter(sequences.implausible_stamps)
+        status.interrupted_inputs = _counter(runtime.interrupted_inputs)
         # Every fault seen since the previous status, so that none shorter than its period is missed.
         status.fault_flags = runtime.take_window_faults()
         status.failsafe_active = runtime.failsafe
@@ -192,51 +314,73 @@ class ControllerNode(Node):
 
     # --- parameters at run time ----------------------------------------------------
     def _on_set_parameters(self, parameters: list) -> SetParametersResult:
+        """Validate a change, build the new law off the answering thread, hand it over bumplessly."""
         try:
             candidate = dict(self._values)
             for parameter in parameters:
                 spec = SPECS.get(parameter.name)
                 if spec is None:
                     return SetParametersResult(successful=False, reason=f"unknown parameter '{parameter.name}'")
-                if not spec.runtime:
-                    return SetParametersResult(successful=False,
-                                               reason=f"'{parameter.name}' is read-only at run time: restart the node")
-                problem = check_value(spec, parameter.value)
+                problem = check_runtime_change(spec, self._start_values[spec.name], parameter.value)
+                value_problem = check_value(spec, parameter.value)
+                if value_problem:
+                    problem = f"'{parameter.name}': {value_problem}"
                 if problem:
-                    return SetParametersResult(successful=False, reason=f"'{parameter.name}': {problem}")
+                    return SetParametersResult(successful=False, reason=problem)
                 candidate[parameter.name] = parameter.value
             if self.runtime.transfer_in_progress:
                 return SetParametersResult(successful=False, reason="a bumpless transfer is in progress: retry after "
                                            f"transfer_time_s ({self.runtime.settings.transfer_time_s} s)")
-            setup = build_controller(candidate, base_dir=self._base_dir, vehicle=self._vehicle)
+            names = {parameter.name for parameter in parameters}
+            what = f"parameter 'controller_file' ({candidate['controller_file']})" if "controller_file" in names \
+                else "parameters " + ", ".join(sorted(names))
+            setup = self._builder.build(candidate, what, base_dir=self._base_dir, vehicle=self._vehicle)
             self.runtime.request_transfer(setup.strategy, setup.settings)
         except (SetupError, RuntimeError, ValueError) as exc:
-            return SetParametersResult(successful=False, reason=str(exc))
+            return SetParametersResult(successful=False, reason=one_line(exc))
+        except Exception as exc:  # noqa: BLE001 - a refusal with the reason, never an exception in the service
+            return SetParametersResult(successful=False, reason=one_line(f"{type(exc).__name__}: {exc}"))
         self._values = candidate
         self._controller_file = setup.controller_file
         self._stale_timeout_ns = int(candidate["stale_timeout_s"] * 1e9)
+        self.sequences.set_jump_limit(jump_limit_samples(candidate))
         self.get_logger().info("parameters changed: " + ", ".join(f"{p.name}={p.value!r}" for p in parameters))
         return SetParametersResult(successful=True)
 
     def stop(self) -> None:
-        """Stop the real-time loop and its reader (before the node is destroyed)."""
+        """Stop the answering thread (loop or lockstep) and its reader (before the node is destroyed)."""
         if self.loop is not None:
             self.loop.stop()
+        if self._answering is not None:
+            self._stop_answering.set()
+            self._answering.join(2.0)
+            self._answering = None
         if self._reader_node is not None:
             self._reader_node.destroy_node()
             self._reader_node = None
 
 
 def main(args: Optional[list[str]] = None) -> int:
-    """Run the node until Ctrl-C or SIGTERM; 1 when the configuration is refused."""
-    rclpy.init(args=args)
-    node = None
+    """Run the node until Ctrl-C or SIGTERM (0); 2 for a refused configuration, 1 for a failure."""
+    sys.setswitchinterval(SWITCH_INTERVAL_S)
+    try:
+        init_ros(args)
+    except UsageError as exc:
+        print_error(PROGRAM, exc)
+        return EXIT_USAGE
     try:
         node = ControllerNode()
-    except Exception as exc:  # noqa: BLE001 - a refused configuration is a message and exit 1, not a traceback
-        print(f"controller_node: refusing to start: {exc}", file=sys.stderr)
+    except (UsageError, SetupError, ParameterException) as exc:
+        print_error(PROGRAM, f"refusing to start: {exc}")
         rclpy.try_shutdown()
-        return 1
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        rclpy.try_shutdown()
+        return EXIT_OK
+    except Exception as exc:  # noqa: BLE001 - one line, not a traceback
+        print_error(PROGRAM, f"cannot start: {type(exc).__name__}: {exc}")
+        rclpy.try_shutdown()
+        return EXIT_FAILURE
     # SUSPENSION_EXECUTOR=single switches to the SingleThreadedExecutor (for comparisons).
     executor = make_executor(node.context, os.environ.get("SUSPENSION_EXECUTOR", "events"))
     executor.add_node(node)
@@ -247,7 +391,7 @@ def main(args: Optional[list[str]] = None) -> int:
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return EXIT_OK
 
 
 if __name__ == "__main__":

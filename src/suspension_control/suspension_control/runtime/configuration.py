@@ -1,19 +1,39 @@
 """The controller's parameters and how they build a strategy and a supervised runtime.
 
 :data:`PARAMETERS` is the single list of the controller node's parameters (name,
-default, range, description, whether it may change at run time); the node declares
-them from it. :func:`build_controller` turns a mapping of parameter values into a
-ready :class:`ControllerSetup`, checking everything (files included) and raising a
+default, range, description, whether and how it may change at run time); the node
+declares them from it. :func:`build_controller` turns a mapping of parameter values into
+a ready :class:`ControllerSetup`, checking everything (files included) and raising a
 :class:`SetupError` that names the parameter or file and the problem. A change at run
-time is a new :func:`build_controller` on the updated values, handed to the running
+time is a new :func:`build_controller` on the updated values, run by a
+:class:`BackgroundBuilder` (in a thread of its own, waited for at most ``load_timeout_s``)
+and handed to the running
 :class:`~suspension_control.runtime.supervisor.ControllerRuntime` for a bumpless
 transfer.
+
+Safety parameters (the safety net: any process on the ROS domain may call the parameter
+services) are either read-only at run time or may only move in their conservative
+direction, inside an envelope fixed at start by the params file (:func:`runtime_envelope`):
+
+- read-only: ``force_limit_n`` (it also bounds the fail-safe force, and the actuator is
+  the car's only damper, so a lower bound is not safer in every state) and
+  ``failsafe_damping_n_s_m`` (the safe state is the one validated at start);
+- at most the start value (tighter checks, sooner fail-safe): ``stale_timeout_s``,
+  ``deflection_margin_m``, ``max_deflection_rate_m_s``, ``max_sprung_accel_m_s2``,
+  ``divergence_force_factor``;
+- at least the start value (longer in fail-safe, smoother transfers):
+  ``recovery_samples``, ``transfer_time_s``.
+
+The worst such a change can do is keep the car in the fail-safe passive law, which a
+bad measurement does as well.
 
 Plain Python, no ROS.
 """
 from __future__ import annotations
 
 import math
+import threading
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping, Optional
@@ -26,6 +46,9 @@ from suspension_control.runtime.strategies import (STRATEGY_NAMES, HinfStrategy,
 from suspension_control.runtime.supervisor import RuntimeSettings
 
 MODES = ("realtime", "lockstep")
+#: :attr:`ParameterSpec.envelope` values: how a safety parameter may change at run time.
+AT_MOST_START = "at_most_start"
+AT_LEAST_START = "at_least_start"
 
 
 class SetupError(ValueError):
@@ -54,6 +77,9 @@ class ParameterSpec:
         Allowed values of a string.
     runtime : bool
         May change at run time (otherwise only at start).
+    envelope : str
+        For a safety parameter that may change at run time: ``AT_MOST_START`` or
+        ``AT_LEAST_START`` (see :func:`runtime_envelope`); "" for the others.
     """
 
     name: str
@@ -63,6 +89,7 @@ class ParameterSpec:
     high: Optional[float] = None
     choices: tuple[str, ...] = ()
     runtime: bool = True
+    envelope: str = ""
 
 
 PARAMETERS: tuple[ParameterSpec, ...] = (
@@ -81,20 +108,32 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec("status_topic", "/suspension/controller_status", "ControllerStatus topic", runtime=False),
     ParameterSpec("status_rate_hz", 10.0, "ControllerStatus rate [Hz] (of sim time in lockstep)", 0.1, 100.0,
                   runtime=False),
-    ParameterSpec("force_limit_n", 3000.0, "Force bound of the command, +- [N]", 1.0, 1e5),
-    ParameterSpec("failsafe_damping_n_s_m", 1500.0, "Damping of the fail-safe passive law [N s/m]", 0.0, 1e5),
-    ParameterSpec("stale_timeout_s", 0.02, "Real-time mode: no measurement for this long is a stale-input fault [s]",
-                  1e-3, 10.0),
+    ParameterSpec("force_limit_n", 3000.0, "Force bound of the command, +- [N]; read-only at run time (safety: it "
+                  "also bounds the fail-safe damping force, the actuator being the car's only damper)", 1.0, 1e5,
+                  runtime=False),
+    ParameterSpec("failsafe_damping_n_s_m", 1500.0, "Damping of the fail-safe passive law [N s/m]; read-only at run "
+                  "time (safety: the safe state validated at start)", 0.0, 1e5, runtime=False),
+    ParameterSpec("stale_timeout_s", 0.02, "Stale input [s]: no measurement for this long (real-time mode, steady "
+                  "clock), or a sequence jump of more than this many sample times (both modes); at run time only "
+                  "lowered (the start value is the bound)", 1e-3, 10.0, envelope=AT_MOST_START),
     ParameterSpec("deflection_margin_m", 0.02, "A deflection beyond a travel bound by more than this is "
-                  "out of range [m]", 0.0, 1.0),
-    ParameterSpec("max_deflection_rate_m_s", 5.0, "Largest plausible |deflection rate| [m/s]", 0.01, 100.0),
-    ParameterSpec("max_sprung_accel_m_s2", 200.0, "Largest plausible |chassis acceleration| [m/s^2]", 1.0, 1e5),
-    ParameterSpec("recovery_samples", 20, "Consecutive good samples before the strategy takes over again after "
-                  "a fault", 1, 100000),
-    ParameterSpec("transfer_time_s", 0.1, "Bumpless transfer duration on a law change or recovery [s]; the "
-                  "transfer adds at most 2 force_limit_n sample_time_s / transfer_time_s per sample", 0.0, 5.0),
+                  "out of range [m]; at run time only lowered (the start value is the bound)", 0.0, 1.0,
+                  envelope=AT_MOST_START),
+    ParameterSpec("max_deflection_rate_m_s", 5.0, "Largest plausible |deflection rate| [m/s]; at run time only "
+                  "lowered (the start value is the bound)", 0.01, 100.0, envelope=AT_MOST_START),
+    ParameterSpec("max_sprung_accel_m_s2", 200.0, "Largest plausible |chassis acceleration| [m/s^2]; at run time "
+                  "only lowered (the start value is the bound)", 1.0, 1e5, envelope=AT_MOST_START),
+    ParameterSpec("recovery_samples", 20, "Consecutive good samples before the strategy takes over (at start, and "
+                  "after a fault); at run time only raised (the start value is the bound)", 1, 100000,
+                  envelope=AT_LEAST_START),
+    ParameterSpec("transfer_time_s", 0.1, "Bumpless transfer duration on a law change, at start and on recovery "
+                  "[s]; the transfer adds at most 2 force_limit_n sample_time_s / transfer_time_s per sample; at run "
+                  "time only raised (the start value is the bound)", 0.0, 5.0, envelope=AT_LEAST_START),
     ParameterSpec("divergence_force_factor", 10.0, "An H-infinity state output |C x| beyond this times "
-                  "force_limit_n means its state diverged", 1.0, 1e6),
+                  "force_limit_n means its state diverged; at run time only lowered (the start value is the bound)",
+                  1.0, 1e6, envelope=AT_MOST_START),
+    ParameterSpec("load_timeout_s", 5.0, "A run-time change whose files are not loaded and law not built within "
+                  "this time is refused (the law in use stays) [s]", 1e-3, 60.0, runtime=False),
     ParameterSpec("anti_windup", "auto", "Saturation handling of the H-infinity state: conditioned (Hanus), observer "
                   "(Kalman-gain observer form), none, or auto (conditioned if the file allows it, else observer)", choices=ANTI_WINDUP_MODES),
     ParameterSpec("rho_min", 0.1, "Schedule: rho1 near a travel bound (deflection control)", 0.0, 10.0),
@@ -126,6 +165,37 @@ SPECS: dict[str, ParameterSpec] = {spec.name: spec for spec in PARAMETERS}
 def default_values() -> dict[str, Any]:
     """Every parameter at its default."""
     return {spec.name: spec.default for spec in PARAMETERS}
+
+
+def runtime_envelope(spec: ParameterSpec, start_value: Any) -> Optional[tuple[Any, Any]]:
+    """The inclusive range a safety parameter may take at run time, or None when it has no envelope.
+
+    ``start_value`` is its value at start (params file, ``-p``, or the default): the bound.
+    """
+    if spec.envelope == AT_MOST_START:
+        return spec.low, start_value
+    if spec.envelope == AT_LEAST_START:
+        return start_value, spec.high
+    return None
+
+
+def check_runtime_change(spec: ParameterSpec, start_value: Any, value: Any) -> Optional[str]:
+    """Why ``spec`` may not take ``value`` at run time (None when it may).
+
+    Read-only parameters and values outside the envelope (:func:`runtime_envelope`) are
+    refused, naming the parameter and the envelope.
+    """
+    if not spec.runtime:
+        return f"'{spec.name}' is read-only at run time (its value at start, {start_value!r}, stays): restart the node"
+    envelope = runtime_envelope(spec, start_value)
+    if envelope is None:
+        return None
+    low, high = envelope
+    if isinstance(value, (int, float)) and not isinstance(value, bool) and not low <= value <= high:
+        direction = "lowered" if spec.envelope == AT_MOST_START else "raised"
+        return (f"'{spec.name}': {value} is outside its run-time envelope [{low}, {high}]: a safety parameter may "
+                f"only be {direction} at run time, the value at start ({start_value}) is the bound")
+    return None
 
 
 def check_value(spec: ParameterSpec, value: Any) -> Optional[str]:
@@ -316,3 +386,78 @@ def _design_skyhook_law(path: Path) -> Callable[[float, float], float]:
         return skyhook_force(chassis_velocity_m_s, deflection_rate_m_s, alpha, c_sky_n_s_per_m)
 
     return law
+
+
+def jump_limit_samples(values: Mapping[str, Any]) -> int:
+    """Largest sequence step still in order: ``stale_timeout_s`` in sample times (at least 1).
+
+    A jump of more plant time than that between two measurements is a stale input (see
+    :mod:`suspension_control.runtime.sequence`).
+    """
+    return max(1, round(float(values["stale_timeout_s"]) / float(values["sample_time_s"])))
+
+
+class BackgroundBuilder:
+    """:func:`build_controller` for run-time changes: in a thread of its own, waited for at most a timeout.
+
+    The caller (the parameter service) waits; the control loop, in its own thread, goes on
+    with the law in use. A build that does not finish in time is refused and left to end
+    in the background (a thread cannot be stopped; the bounded file loader bounds its
+    work), and until it has ended every new build is refused, so that at most one runs.
+
+    Parameters
+    ----------
+    timeout_s : float
+        Longest wait for one build [s] (the ``load_timeout_s`` parameter).
+    """
+
+    def __init__(self, timeout_s: float) -> None:
+        if not timeout_s > 0.0:
+            raise ValueError(f"timeout_s must be > 0, got {timeout_s}")
+        self.timeout_s = float(timeout_s)
+        self._late: Optional[threading.Thread] = None
+        self._late_since = 0.0
+        self._late_what = ""
+
+    @property
+    def busy(self) -> bool:
+        """True while a build that timed out is still running."""
+        return self._late is not None and self._late.is_alive()
+
+    def build(self, values: Mapping[str, Any], what: str = "parameters", **options: Any) -> ControllerSetup:
+        """``build_controller(values, **options)``, or :class:`SetupError` naming ``what``.
+
+        Raises
+        ------
+        SetupError
+            The build failed (its own error, or any other exception as one line), took
+            longer than ``timeout_s``, or a previous one that timed out is still running.
+        """
+        if self.busy:
+            raise SetupError(what, f"refused: the change of {self._late_what}, refused after load_timeout_s "
+                                   f"({self.timeout_s:g} s), is still loading "
+                                   f"({time.monotonic() - self._late_since:.1f} s so far): retry later")
+        outcome: dict[str, Any] = {}
+        done = threading.Event()
+
+        def work() -> None:
+            try:
+                outcome["setup"] = build_controller(values, **options)
+            except BaseException as exc:  # noqa: BLE001 - handed to the waiting caller
+                outcome["error"] = exc
+            finally:
+                done.set()
+
+        thread = threading.Thread(target=work, name="controller-build", daemon=True)
+        started = time.monotonic()
+        thread.start()
+        if not done.wait(self.timeout_s):
+            self._late, self._late_since, self._late_what = thread, started, what
+            raise SetupError(what, f"not loaded and built within load_timeout_s ({self.timeout_s:g} s): refused, "
+                                   "the law in use stays")
+        error = outcome.get("error")
+        if isinstance(error, SetupError):
+            raise error
+        if error is not None:
+            raise SetupError(what, f"{type(error).__name__}: {' '.join(str(error).split())}")
+        return outcome["setup"]

@@ -210,8 +210,11 @@ class HinfStrategy:
             # comprehension (each call costs about 1 us with the cold caches of the 1 kHz loop).
             (self._low0, self._low1), (self._slope0, self._slope1) = self._alpha_low, self._alpha_slope
             self._rho_low = low
-        #: Vertex weights of the latest update.
+        #: Vertex weights of the latest update (before the first: those of the schedule's start, comfort).
         self.alpha: list[float] = [1.0] * self.controller.n_vertices
+        if n_params:
+            self.rho = scheduler.rho
+            self.alpha = self.alpha_of(self.rho)
         self._output = self.controller.output  # bound once, not per update
         self._commit = self.controller.commit
         self._rate = 0.0

@@ -4,8 +4,12 @@
 sample:
 
 1. Input checks. A measurement that is NaN, infinite or out of range
-   (``FAULT_INVALID_MEASUREMENT``), or stale, i.e. none within the timeout, as told by the
-   caller (``FAULT_STALE_MEASUREMENT``), puts the runtime in fail-safe.
+   (``FAULT_INVALID_MEASUREMENT``), stale, i.e. none within the timeout, as told by the
+   caller (``FAULT_STALE_MEASUREMENT``), or interrupted, i.e. the caller saw the sequence
+   jump or the plant report that it applied its own fail-safe (``FAULT_INPUT_INTERRUPTED``,
+   see :mod:`.sequence`), puts the runtime in fail-safe. Sequence irregularities and
+   implausible stamps the caller passes on (``FAULT_SEQUENCE``, ``FAULT_IMPLAUSIBLE_STAMP``)
+   are reported only.
 2. The fail-safe law is the passive damper ``-c_failsafe z_def'``, with the current
    deflection rate when that one is valid, else the last valid one (the best estimate
    left). The strategy is not run in fail-safe.
@@ -16,6 +20,12 @@ sample:
    a bumpless transfer.
 5. Force bound: the command is clipped to +-``force_limit_n`` (``FAULT_FORCE_SATURATED``
    while clipped); the strategy then conditions its state on the clipped force.
+
+Start: the runtime starts in fail-safe, and the strategy takes over like after a fault,
+at the ``recovery_samples``-th good measurement and through the transfer. So a controller
+that (re)starts or resumes fades in from the passive law (the one the plant applies by
+itself while it has no command) instead of stepping to its full output at once, and its
+state only starts from inputs that were seen good for that long.
 
 Bumpless transfer: a change of law at run time (another strategy, controller file or
 schedule, or the return from fail-safe) does not switch at once. For ``transfer_time_s``
@@ -40,12 +50,21 @@ FAULT_INVALID_MEASUREMENT = 1
 FAULT_STALE_MEASUREMENT = 2
 FAULT_STATE_DIVERGED = 4
 FAULT_FORCE_SATURATED = 8
+FAULT_SEQUENCE = 16
+FAULT_INPUT_INTERRUPTED = 32
+FAULT_IMPLAUSIBLE_STAMP = 64
+#: Input faults of the caller that put the runtime in fail-safe (the others are reported only).
+FAILSAFE_INPUT_FAULTS = FAULT_INPUT_INTERRUPTED
 
 _FAULT_TEXT = (
     (FAULT_INVALID_MEASUREMENT, "invalid measurement (NaN, infinite or out of range)"),
     (FAULT_STALE_MEASUREMENT, "stale measurement (none within the timeout)"),
     (FAULT_STATE_DIVERGED, "controller state diverged (reset; fail-safe until inputs are good)"),
     (FAULT_FORCE_SATURATED, "force command clipped to the bound"),
+    (FAULT_SEQUENCE, "measurement sequence irregular (gap, duplicate, jump or wrap-around)"),
+    (FAULT_INPUT_INTERRUPTED, "input interrupted (sequence jump beyond stale_timeout_s, or the plant applied "
+                              "its own fail-safe): fail-safe"),
+    (FAULT_IMPLAUSIBLE_STAMP, "implausible measurement stamp (negative, or not sequence x sample_time)"),
 )
 
 
@@ -128,8 +147,12 @@ class ControllerRuntime:
     window_fault_flags : int
         Faults of every step since :meth:`take_window_faults` (for a status report that
         must not miss a fault shorter than its period).
-    updates, stale_inputs, invalid_inputs, saturated_updates, failsafe_updates : int
+    updates, stale_inputs, invalid_inputs, interrupted_inputs, saturated_updates, failsafe_updates : int
         Counters since start.
+
+    Notes
+    -----
+    The runtime starts in fail-safe (see the module docstring).
     """
 
     def __init__(self, strategy: object, settings: RuntimeSettings) -> None:
@@ -140,16 +163,18 @@ class ControllerRuntime:
         self._from_limit = settings.force_limit_n
         self._weight = 1.0
         self._pending: Optional[object] = None
-        self._good_samples = settings.recovery_samples
+        # Start as after a fault: fail-safe until recovery_samples good samples, then the transfer.
+        self._good_samples = 0
         self._diverged = False
         self._last_rate = 0.0
         self.force_n = 0.0
-        self.failsafe = False
+        self.failsafe = True
         self.fault_flags = 0
         self.window_fault_flags = 0
         self.updates = 0
         self.stale_inputs = 0
         self.invalid_inputs = 0
+        self.interrupted_inputs = 0
         self.saturated_updates = 0
         self.failsafe_updates = 0
 
@@ -200,7 +225,7 @@ class ControllerRuntime:
 
     # --- the update ---------------------------------------------------------------
     def step(self, deflection_m: float, deflection_rate_m_s: float, sprung_accel_m_s2: float,
-             stale: bool = False) -> float:
+             stale: bool = False, input_faults: int = 0) -> float:
         """One update; returns the force command [N] (also in :attr:`force_n`).
 
         Parameters
@@ -209,6 +234,9 @@ class ControllerRuntime:
             The measurement used for this update.
         stale : bool
             True when no fresh measurement came within the timeout.
+        input_faults : int
+            The caller's findings about this measurement: ``FAULT_INPUT_INTERRUPTED``
+            (fail-safe), ``FAULT_SEQUENCE`` and ``FAULT_IMPLAUSIBLE_STAMP`` (reported).
         """
         self.updates += 1
         flags = 0
@@ -221,6 +249,9 @@ class ControllerRuntime:
         if stale:
             flags |= FAULT_STALE_MEASUREMENT
             self.stale_inputs += 1
+        if input_faults & FAILSAFE_INPUT_FAULTS:
+            flags |= FAULT_INPUT_INTERRUPTED
+            self.interrupted_inputs += 1
         if flags:
             self._good_samples = 0
         else:
@@ -271,6 +302,7 @@ class ControllerRuntime:
                 self.saturated_updates += 1
         if self._diverged:
             flags |= FAULT_STATE_DIVERGED
+        flags |= input_faults
         if self.failsafe:
             self.failsafe_updates += 1
         self.fault_flags = flags
