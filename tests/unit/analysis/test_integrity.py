@@ -207,10 +207,15 @@ def test_a_scrambled_sequence_is_bounded(tmp_path: Path) -> None:
     assert any(r.startswith(f"more than {MAX_STREAMS} interleaved measurement streams") for r in check.reasons)
 
 
-def test_a_truncated_bag_is_incomplete(tmp_path: Path, runs) -> None:
-    data = runs["complete"].read_bytes()
-    cut = tmp_path / "cut.mcap"
-    cut.write_bytes(data[: int(len(data) * 0.6)])
+@pytest.fixture
+def cut(tmp_path: Path, runs) -> Path:
+    """The complete run cut at 60 % of its bytes (a recorder killed hard)."""
+    path = tmp_path / "cut.mcap"
+    path.write_bytes(runs["complete"].read_bytes()[: int(runs["complete"].stat().st_size * 0.6)])
+    return path
+
+
+def test_a_truncated_bag_is_incomplete(cut: Path) -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         check = check_bag(cut)
@@ -218,10 +223,7 @@ def test_a_truncated_bag_is_incomplete(tmp_path: Path, runs) -> None:
     assert "file ends inside" in check.verdict and "(and 1 more)" in check.verdict
 
 
-def test_a_recovered_bag_and_recorder_write_errors(tmp_path: Path, runs) -> None:
-    data = runs["complete"].read_bytes()
-    cut = tmp_path / "cut.mcap"
-    cut.write_bytes(data[: int(len(data) * 0.6)])
+def test_a_recovered_bag_and_recorder_write_errors(tmp_path: Path, cut: Path) -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         recover_bag(cut, tmp_path / "recovered.mcap")
