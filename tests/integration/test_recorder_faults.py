@@ -162,6 +162,33 @@ def test_progress_reports_every_multiple_ticks_and_the_stop(tmp_path: Path, star
     assert [len(counted(decoded[t])) for t in TOPICS] == [1000, 1000, 10]
 
 
+def test_a_stalled_recorder_resumes_and_writes_what_was_queued(tmp_path: Path, start_process, publishers,
+                                                               progress) -> None:
+    """SIGSTOP longer than stop_after_idle_s, then SIGCONT: the first tick after the stall runs
+    before the queued messages, and must not take the stall for idleness."""
+    bag = tmp_path / "stalled.mcap"
+    recorder = start_process(recorder_cmd(bag, f"progress_topic:={PROGRESS_TOPIC}", "stop_after_idle_s:=1.0"),
+                             name="recorder")
+    publishers.wait_matched(recorder)
+    warm_up(publishers, progress)
+    publishers.publish(50, start=0)
+    progress.wait_for(lambda got: got[-1].messages_written[0] >= 51, "of the first 50 steps")
+    os.killpg(recorder.proc.pid, signal.SIGSTOP)
+    try:
+        publishers.publish(40, start=50)  # within the publishers' 100-sample history
+        stalled_at = time.monotonic()
+        while time.monotonic() - stalled_at < 2.0:  # the fault: a stall twice the idle time
+            time.sleep(0.1)
+    finally:
+        os.killpg(recorder.proc.pid, signal.SIGCONT)
+    assert recorder.wait(timeout=60) == 0, recorder.output()  # idle stop, later, by itself
+    from suspension_control.recording import MessageDecoder, read_bag
+    content = read_bag(bag, strict=True)
+    decode = MessageDecoder(content.topics.values()).decode
+    sequences = [m.sequence for m in counted([decode(r) for r in content.topic_messages(TOPICS[0])])]
+    assert sequences == list(range(90))
+
+
 # -- a full disk ---------------------------------------------------------------------------
 @contextmanager
 def small_tmpfs(folder: Path, size_bytes: int, read_only: bool = False) -> Iterator[Path]:

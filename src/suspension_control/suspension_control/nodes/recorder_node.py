@@ -125,6 +125,8 @@ class RecorderNode(Node):
         self._written = [0] * len(topics)   # messages the bag accepted, per topic
         self._written_total = 0
         self._last_message = 0.0
+        self._total_at_tick = 0             # messages written at the last tick, and
+        self._idle_ticks = 0                # ticks in a row since then without a new one
         self.write_errors = 0               # messages received but not in the bag
         self.failure: BagWriteFailed | None = None
         self.done = False
@@ -297,7 +299,15 @@ class RecorderNode(Node):
             self._stop_after_failure(exc)
             return
         self._publish_progress()
+        # Idle = this many ticks in a row without a new message, not only the clock: after a
+        # stall (SIGSTOP, a paused VM) the first tick runs before the queued messages, and
+        # must not end a recording that still has them to write.
+        if self._written_total != self._total_at_tick:
+            self._total_at_tick, self._idle_ticks = self._written_total, 0
+        else:
+            self._idle_ticks += 1
         if self._stop_after_idle_s > 0 and self._written_total \
+                and self._idle_ticks >= max(1, round(self._stop_after_idle_s / TICK_PERIOD_S)) \
                 and time.monotonic() - self._last_message >= self._stop_after_idle_s:
             self.stop_reason = f"no message for {self._stop_after_idle_s:g} s"
             self.done = True
