@@ -359,17 +359,17 @@ class PlantNode(Node):
         return max(self.counters.measurements - self._recorded_measurements,
                    self.counters.accepted_commands - self._recorded_commands)
 
-    def _hold_for_recorder(self) -> None:
-        """Lockstep: wait while the recorder is more than its window behind; RunFailure if it stays so."""
-        if self._recorder_lag() <= self.recorder_window_steps:
+    def _hold_for_recorder(self, window: int) -> None:
+        """Lockstep: wait while the recorder is more than ``window`` behind; RunFailure if it stays so."""
+        if self._recorder_lag() <= window:
             return
         self._take_progress(None)
-        if self._recorder_lag() > self.recorder_window_steps:
+        if self._recorder_lag() > window:
             self.counters.recorder_waits += 1
             start_ns = time.monotonic_ns()
             deadline = start_ns + self.recorder_timeout_ns
             told = False
-            while self._recorder_lag() > self.recorder_window_steps and not self._recorder_problem:
+            while self._recorder_lag() > window and not self._recorder_problem:
                 now_ns = time.monotonic_ns()
                 if not told and now_ns - start_ns > RECORDER_HOLD_WARNING_NS:
                     self.get_logger().warning(f"waiting for the recorder: {self._recorder_lag()} messages behind "
@@ -545,9 +545,11 @@ class PlantNode(Node):
             flags = 0 if answered else PlantMeasurement.FLAG_LOCKSTEP_TIMEOUT
             state, force, flags = self._advance(self._cmd_force_n if answered else None, state, flags)
             if self.recorder_window_steps:
-                self._hold_for_recorder()
+                self._hold_for_recorder(self.recorder_window_steps)
             self._publish(k + 1, state, force, flags)
             self._serve(k)
+        if self.recorder_window_steps:  # the run is over once all of it is in the bag
+            self._hold_for_recorder(0)
         return True
 
     def run_realtime(self) -> bool:

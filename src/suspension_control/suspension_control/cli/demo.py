@@ -219,8 +219,11 @@ def main(args: list[str] | None = None) -> int:
         print("[demo] analysing the runs", flush=True)
         cmd = ["ros2", "run", "suspension_control", "analyze", *[str(s.bag_path) for s in specs],
                "--labels", *[s.label for s in specs], "--output", str(output_dir / "report")]
-        if subprocess.run(cmd).returncode != 0:
-            raise RunError("the analysis failed (see above)")
+        duration = scenario_duration_s(_resolve(demo["scenario_file"], root))
+        if duration:  # a run that ended early is incomplete too
+            cmd += ["--expect-duration", f"{duration:g}"]
+        if subprocess.run(cmd).returncode != 0:  # 1: a run is incomplete (named above), 2: a bag unreadable
+            raise RunError("the analysis failed or found an incomplete run (see above)")
     except RunError as exc:
         print(f"[demo] FAILED: {exc}", file=sys.stderr)
         return EXIT_FAILURE
