@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import signal
 import subprocess
 import time
@@ -74,14 +75,25 @@ def test_custom_messages_round_trip_between_processes(rclpy_context, start_proce
     executor = SingleThreadedExecutor(context=rclpy_context)
     executor.add_node(node)
     received: list[ForceCommand] = []
-    node.create_subscription(ForceCommand, "/suspension/force_command", received.append, qos)
+    sub = node.create_subscription(ForceCommand, "/suspension/force_command", received.append, qos)
     pub = node.create_publisher(PlantMeasurement, "/suspension/measurement", qos)
 
-    deadline = time.monotonic() + 30.0
-    while (pub.get_subscription_count() < 1 or node.count_publishers("/suspension/force_command") < 1):
+    # Discovery is awaited end to end. Matched here (both counts) is not yet matched in the
+    # responder: its reader may not know this writer, nor its writer this reader, and a
+    # volatile reader misses what was sent before. A probe answered proves all four ends
+    # matched; probes carry sequences from PROBE up, apart from the 50 under test.
+    probe_sequence = PROBE = 1_000_000
+    deadline = time.monotonic() + 60.0
+    while not any(c.measurement_sequence >= PROBE for c in received):
         assert proc.proc.poll() is None, proc.output()
-        assert time.monotonic() < deadline, "responder never appeared on the graph:\n" + proc.output()
-        executor.spin_once(timeout_sec=0.05)
+        assert time.monotonic() < deadline, "the responder never answered a probe:\n" + proc.output()
+        if pub.get_subscription_count() >= 1 and sub.get_publisher_count() >= 1:
+            probe = PlantMeasurement()
+            probe.sequence = probe_sequence
+            probe_sequence += 1
+            pub.publish(probe)
+        executor.spin_once(timeout_sec=0.1)
+    probes_sent = probe_sequence - PROBE
 
     sent = []
     for k in range(50):
@@ -95,9 +107,14 @@ def test_custom_messages_round_trip_between_processes(rclpy_context, start_proce
         sent.append(msg)
         pub.publish(msg)
         executor.spin_once(timeout_sec=0.001)
-    deadline = time.monotonic() + 20.0
-    while len(received) < len(sent) and time.monotonic() < deadline:
+    answers = [c for c in received if c.measurement_sequence < PROBE]
+    deadline = time.monotonic() + 60.0
+    while len(answers) < len(sent):
+        assert time.monotonic() < deadline, f"{len(answers)} of {len(sent)} answers:\n" + proc.output()
         executor.spin_once(timeout_sec=0.05)
+        answers = [c for c in received if c.measurement_sequence < PROBE]
+    probes_answered = len(received) - len(answers)
+    received = answers
 
     assert [c.measurement_sequence for c in received] == list(range(50))
     for cmd, msg in zip(received, sent):
@@ -110,28 +127,40 @@ def test_custom_messages_round_trip_between_processes(rclpy_context, start_proce
     # Ctrl-C: the node exits cleanly, with no traceback.
     assert proc.stop(signal.SIGINT) == 0, proc.output()
     assert "Traceback" not in proc.output()
-    assert "answered 50 measurements" in proc.output()
+    # The responder counts the probes it took too: every answered one, at most every one sent.
+    answered = int(re.search(r"answered (\d+) measurements", proc.output()).group(1))
+    assert 50 + probes_answered <= answered <= 50 + probes_sent, proc.output()
 
 
-def test_node_exits_cleanly_on_sigterm(start_process) -> None:
+def test_node_exits_cleanly_on_sigterm(rclpy_context, start_process) -> None:
+    import rclpy
+
     proc = start_process(["ros2", "run", "suspension_control", "responder"], name="responder")
-    time.sleep(2.0)
-    assert proc.proc.poll() is None, proc.output()
+    # Up means on the graph (rclpy initialized, its signal handlers installed), however
+    # long the start takes on a loaded machine.
+    node = rclpy.create_node("sigterm_probe", context=rclpy_context)
+    try:
+        deadline = time.monotonic() + 60.0
+        while node.count_publishers("/suspension/force_command") < 1:
+            assert proc.proc.poll() is None, proc.output()
+            assert time.monotonic() < deadline, "the responder never appeared on the graph:\n" + proc.output()
+            time.sleep(0.05)
+    finally:
+        node.destroy_node()
     assert proc.stop(signal.SIGTERM) == 0, proc.output()
     assert "Traceback" not in proc.output()
 
 
 def test_test_session_holds_its_ros_domain_exclusively() -> None:
-    """Another test session on this machine cannot take this session's ROS domain."""
+    """Another run of the project on this machine (test session, demo) cannot take this session's ROS domain."""
     import sys
 
     domain = os.environ["ROS_DOMAIN_ID"]
     assert os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") == "LOCALHOST"
-    probe = ("import fcntl, sys\nf = open(sys.argv[1], 'w')\n"
-             "fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)\n")
-    out = subprocess.run([sys.executable, "-c", probe, f"/tmp/suspension-test-ros-domain-{domain}.lock"],
-                         capture_output=True, text=True, timeout=30)
-    assert out.returncode != 0 and "BlockingIOError" in out.stderr
+    probe = ("import sys\nfrom suspension_control.experiment import RunError, claim_domain_id\n"
+             "try:\n    claim_domain_id(int(sys.argv[1]))\nexcept RunError as exc:\n    print(exc)\n    sys.exit(3)\n")
+    out = subprocess.run([sys.executable, "-c", probe, domain], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 3 and f"ROS domain {domain} is held" in out.stdout, out.stdout + out.stderr
 
 
 def test_stand_in_defers_to_a_real_ros2cli(tmp_path) -> None:
