@@ -20,11 +20,11 @@ import threading
 import time
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Callable, Iterator
+from typing import Iterator
 
 import pytest
 
-from test_recording import TOPICS, Publishers, recorder_cmd
+from test_recording import TOPICS, ProgressListener, Publishers, recorder_cmd
 
 pytestmark = [pytest.mark.ros]
 
@@ -38,56 +38,9 @@ def publishers(rclpy_context) -> Iterator[Publishers]:
     pubs.node.destroy_node()
 
 
-class ProgressListener:
-    """Every RecorderProgress message on PROGRESS_TOPIC, received in a thread of this process."""
-
-    def __init__(self, context) -> None:
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.node import Node
-        from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-        from suspension_msgs.msg import RecorderProgress
-
-        self.node = Node("progress_listener", context=context)
-        qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=100000)
-        self.sub = self.node.create_subscription(RecorderProgress, PROGRESS_TOPIC, self._on_progress, qos)
-        self.got: list = []
-        self._lock = threading.Lock()
-        self._stop = threading.Event()
-        self._executor = SingleThreadedExecutor(context=context)
-        self._executor.add_node(self.node)
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _on_progress(self, msg) -> None:
-        with self._lock:
-            self.got.append(msg)
-
-    def _spin(self) -> None:
-        while not self._stop.is_set():
-            self._executor.spin_once(timeout_sec=0.05)
-
-    def messages(self) -> list:
-        with self._lock:
-            return list(self.got)
-
-    def wait_for(self, condition: Callable[[list], bool], what: str, timeout: float = 60.0) -> list:
-        """Until ``condition(messages)`` holds; the messages."""
-        deadline = time.monotonic() + timeout
-        while not condition(self.messages()):
-            assert time.monotonic() < deadline, f"no progress {what} within {timeout} s: {self.messages()[-3:]}"
-            time.sleep(0.02)
-        return self.messages()
-
-    def close(self) -> None:
-        self._stop.set()
-        self._thread.join(5)
-        self._executor.shutdown(timeout_sec=1.0)
-        self.node.destroy_node()
-
-
 @pytest.fixture
 def progress(rclpy_context) -> Iterator[ProgressListener]:
-    listener = ProgressListener(rclpy_context)
+    listener = ProgressListener(rclpy_context, PROGRESS_TOPIC)
     yield listener
     listener.close()
 
@@ -299,6 +252,11 @@ def check_full_disk(recorder, bag: Path, size: int, reason: str, publishers: Pub
     assert content.complete and len(content.messages) == kept
     metadata = content.rosbag2_metadata()
     assert metadata["message_count"] == kept and metadata["custom_data"]["write_error"] == reason
+    # lost: the messages of the chunk that did not fit (+ the one in hand when a write, not a tick, hit it)
+    assert int(metadata["custom_data"]["write_errors"]) in (accepted - kept, accepted + 1 - kept)
+    from suspension_control.analysis.integrity import check_bag
+    integrity = check_bag(bag)
+    assert not integrity.complete and "could not write" in integrity.verdict, integrity.verdict
 
     # The progress topic: counts while recording, then stopped with the errors and what the file holds.
     got = progress.wait_for(lambda got: any(m.stopped for m in got), "with stopped=true")

@@ -17,6 +17,7 @@ import threading
 import time
 import warnings
 from pathlib import Path
+from typing import Callable
 
 import pytest
 
@@ -88,6 +89,53 @@ class Publishers:
                 self.pubs[2].publish(s)
                 self.sent[TOPICS[2]].append(s)
         return count
+
+
+class ProgressListener:
+    """Every RecorderProgress message on ``topic``, received in a thread of this process."""
+
+    def __init__(self, context, topic: str) -> None:
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+        from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+        from suspension_msgs.msg import RecorderProgress
+
+        self.node = Node("progress_listener", context=context)
+        qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=100000)
+        self.sub = self.node.create_subscription(RecorderProgress, topic, self._on_progress, qos)
+        self.got: list = []
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._executor = SingleThreadedExecutor(context=context)
+        self._executor.add_node(self.node)
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _on_progress(self, msg) -> None:
+        with self._lock:
+            self.got.append(msg)
+
+    def _spin(self) -> None:
+        while not self._stop.is_set():
+            self._executor.spin_once(timeout_sec=0.05)
+
+    def messages(self) -> list:
+        with self._lock:
+            return list(self.got)
+
+    def wait_for(self, condition: Callable[[list], bool], what: str, timeout: float = 60.0) -> list:
+        """Until ``condition(messages)`` holds; the messages."""
+        deadline = time.monotonic() + timeout
+        while not condition(self.messages()):
+            assert time.monotonic() < deadline, f"no progress {what} within {timeout} s: {self.messages()[-3:]}"
+            time.sleep(0.02)
+        return self.messages()
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(5)
+        self._executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
 
 
 @pytest.fixture
@@ -288,17 +336,22 @@ def controller_cmd() -> list[str]:
 
 @pytest.fixture
 def lockstep_run(tmp_path: Path, start_process):
-    """Plant (2-DOF, bump scenario, lockstep) + LPV controller + recorder, as processes."""
+    """Plant (2-DOF, bump scenario, lockstep, paced on the recorder's progress) + LPV controller +
+    recorder, as processes."""
     bag = tmp_path / "lpv.mcap"
     controller = start_process(controller_cmd(), name="controller")
-    recorder = start_process(recorder_cmd(bag, "stop_after_idle_s:=1.5", f"topics:={list(RUN_TOPICS)}"),
-                             name="recorder")
+    progress = f"/recording_test_{os.getpid()}/run/recorder_progress"
+    recorder = start_process(recorder_cmd(bag, "stop_after_idle_s:=1.5", f"topics:={list(RUN_TOPICS)}",
+                                          f"progress_topic:={progress}"), name="recorder")
     plant = start_process(["ros2", "run", "quarter_car_sim", "plant_node", "--ros-args",
                            "--params-file", str(REPO / "config/plant/plant_two_dof.yaml"),
                            "-p", f"scenario_file:={REPO / 'config/scenarios/bump.yaml'}",
                            "-p", f"measurement_topic:={RUN_TOPICS[0]}", "-p", f"command_topic:={RUN_TOPICS[1]}",
                            "-p", f"clock_topic:=/recording_test_{os.getpid()}/clock",
-                           "-p", "wait_for_subscribers:=2"], name="plant")  # controller + recorder
+                           "-p", "wait_for_subscribers:=2",  # controller + recorder
+                           # flow control: never more than 500 steps ahead of what the recorder wrote
+                           "-p", "recorder_window_steps:=500", "-p", f"recorder_progress_topic:={progress}"],
+                          name="plant")
     assert plant.wait(timeout=120) == 0, plant.output()
     assert recorder.wait(timeout=30) == 0, recorder.output()
     assert controller.stop(signal.SIGINT) == 0, controller.output()  # no second answerer later
@@ -306,12 +359,13 @@ def lockstep_run(tmp_path: Path, start_process):
 
 
 @pytest.mark.slow
-def test_lockstep_run_recorded_analysed_and_replayed_open_loop(lockstep_run, start_process, tmp_path) -> None:
+def test_lockstep_run_recorded_analysed_and_replayed_open_loop(lockstep_run, start_process, tmp_path,
+                                                              rclpy_context) -> None:
     """One real run (about 10 s of processes), three checks: recorded completely, analysed,
     and its measurements replayed open loop into a fresh controller give the same commands."""
     check_recorded_completely(lockstep_run)
     check_analysis(lockstep_run, tmp_path)
-    check_open_loop_replay(lockstep_run, start_process)
+    check_open_loop_replay(lockstep_run, start_process, rclpy_context)
 
 
 def check_recorded_completely(lockstep_run) -> None:
@@ -351,20 +405,28 @@ def check_analysis(lockstep_run, tmp_path: Path) -> None:
     assert (tmp_path / "analysis/report.md").exists() and (tmp_path / "analysis/time_series.png").exists()
 
 
-def check_open_loop_replay(lockstep_run, start_process) -> None:
+def check_open_loop_replay(lockstep_run, start_process, context) -> None:
     """Same controller, same measurements (replayed, open loop): the same commands, to the bit."""
     from suspension_control.recording import MessageDecoder, read_bag
 
     folder = lockstep_run["folder"]
     replayed_bag = folder / "open_loop.mcap"
+    progress_topic = f"/recording_test_{os.getpid()}/open_loop/recorder_progress"
+    progress = ProgressListener(context, progress_topic)
     controller = start_process(controller_cmd(), name="controller")
     recorder = start_process(recorder_cmd(replayed_bag, f"topics:=['{RUN_TOPICS[1]}']",
-                                          "types:=['suspension_msgs/msg/ForceCommand']", "stop_after_idle_s:=1.5"),
-                             name="recorder")
+                                          "types:=['suspension_msgs/msg/ForceCommand']",
+                                          f"progress_topic:={progress_topic}"), name="recorder")
     replay = start_process(["ros2", "run", "suspension_control", "replay", str(lockstep_run["bag"]),
                             "--topics", RUN_TOPICS[0], "--wait-for-subscribers", "1"], name="replay")
     assert replay.wait(timeout=60) == 0, replay.output()
-    assert recorder.wait(timeout=30) == 0, recorder.output()
+    # Stopped once it has written an answer to every replayed measurement (not after an idle
+    # time: a controller stalled by a loaded machine is not the end of the run).
+    try:
+        progress.wait_for(lambda got: got and got[-1].messages_written[0] >= 4001, "of 4001 commands written")
+    finally:
+        progress.close()
+    assert recorder.stop(signal.SIGINT) == 0, recorder.output()
     original = read_bag(lockstep_run["bag"])
     again = read_bag(replayed_bag, strict=True)
     decode = MessageDecoder(original.topics.values()).decode

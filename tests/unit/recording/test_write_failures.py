@@ -55,8 +55,9 @@ def layout(tmp_path_factory) -> dict:
     return {"ends": ends, "through": through, "written": written, "tail": path.stat().st_size - ends[-1]}
 
 
-def check_valid_prefix(path: Path, kept: int, written: list) -> None:
-    """The file is complete and holds exactly the first ``kept`` written messages."""
+def check_valid_prefix(path: Path, kept: int, written: list, lost: int) -> None:
+    """The file is complete, holds exactly the first ``kept`` written messages and says that
+    ``lost`` messages given to the writer are not in it."""
     from rosbags.highlevel import AnyReader
 
     expected = written[:kept]
@@ -72,7 +73,8 @@ def check_valid_prefix(path: Path, kept: int, written: list) -> None:
     assert bag.complete and bag.has_summary and len(bag.messages) == kept
     metadata = bag.rosbag2_metadata()
     assert metadata["message_count"] == kept
-    assert "file size limit reached (File too large)" == metadata["custom_data"]["write_error"]
+    assert metadata["custom_data"]["write_error"] == "file size limit reached (File too large)"
+    assert metadata["custom_data"]["write_errors"] == str(lost)
 
 
 def test_failed_chunk_write_keeps_every_complete_chunk(tmp_path: Path, layout) -> None:
@@ -87,7 +89,8 @@ def test_failed_chunk_write_keeps_every_complete_chunk(tmp_path: Path, layout) -
     assert result["accepted"] > result["kept"]
     assert result["message"] == (f"{path}: file size limit reached (File too large) after {result['accepted']} "
                                  f"messages; the bag holds the first {result['kept']}")
-    check_valid_prefix(path, result["kept"], layout["written"])
+    # the message whose chunk failed was given to the writer too
+    check_valid_prefix(path, result["kept"], layout["written"], result["accepted"] + 1 - result["kept"])
 
 
 def test_summary_that_does_not_fit_drops_the_last_chunk(tmp_path: Path, layout) -> None:
@@ -100,7 +103,7 @@ def test_summary_that_does_not_fit_drops_the_last_chunk(tmp_path: Path, layout) 
     assert ends[k] - ends[k - 1] > layout["tail"]
     assert result["kept"] == through[k - 1]
     assert path.stat().st_size <= ends[k] + 200
-    check_valid_prefix(path, result["kept"], layout["written"])
+    check_valid_prefix(path, result["kept"], layout["written"], result["accepted"] + 1 - result["kept"])
 
 
 def test_close_that_does_not_fit_drops_chunks_and_says_so(tmp_path: Path, layout) -> None:
@@ -108,7 +111,7 @@ def test_close_that_does_not_fit_drops_chunks_and_says_so(tmp_path: Path, layout
     result = fill_under_limit(path, 0, limit_after_flush=200)  # everything written, no room for the summary
     assert result["failed"] and 0 < result["kept"] < result["accepted"] == len(layout["written"])
     assert result["kept"] in layout["through"]  # a chunk boundary
-    check_valid_prefix(path, result["kept"], layout["written"])
+    check_valid_prefix(path, result["kept"], layout["written"], result["accepted"] - result["kept"])
 
 
 def test_no_room_even_for_an_empty_bag_removes_the_file(tmp_path: Path) -> None:

@@ -328,7 +328,10 @@ class RecorderNode(Node):
             self.destroy_subscription(sub)
         self._raw_subscriptions.clear()
         try:
-            summary = self._bag.close({"recorder": "suspension_control recorder"})
+            custom = {"recorder": "suspension_control recorder"}
+            if self.write_errors:  # received, not written (analyze reports such a bag incomplete)
+                custom["write_errors"] = str(self.write_errors)
+            summary = self._bag.close(custom)
         except BagWriteFailed as exc:
             self._stop_after_failure(exc)
             summary = self._bag.summary()

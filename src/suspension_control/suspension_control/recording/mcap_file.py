@@ -106,6 +106,7 @@ class McapFile:
         self._builder = ChunkBuilder()
         self._chunks: list[CommittedChunk] = []
         self.failure: OSError | None = None
+        self.messages_added = 0  # given to add_message, whether or not they reached the file
         self.removed = False
         self.closed = False
         flags = os.O_WRONLY | os.O_CREAT | os.O_TRUNC | getattr(os, "O_CLOEXEC", 0)
@@ -148,6 +149,7 @@ class McapFile:
         """
         self._builder.add_message(Message(channel_id=channel_id, log_time=log_time_ns, data=data,
                                           publish_time=publish_time_ns, sequence=sequence))
+        self.messages_added += 1
         if self._builder.count > self._chunk_size:
             self._commit_chunk()
 

@@ -357,7 +357,9 @@ class BagWriter:
         """The ``rosbag2`` metadata record, of what the file holds (called by the McapFile at close)."""
         custom = dict(self._custom_data)
         if error is not None:
+            # what went wrong, and how many messages given to the writer the file lacks
             custom["write_error"] = describe_write_error(error)
+            custom["write_errors"] = str(self._file.messages_added - content.message_count)
         return {"rosbag2": {"serialized_metadata": self._rosbag2_metadata_yaml(content, custom)}}
 
     def _rosbag2_metadata_yaml(self, content: CommittedContent, custom_data: Mapping[str, str]) -> str:
