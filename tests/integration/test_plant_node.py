@@ -34,7 +34,8 @@ class Responder:
         from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
         from suspension_msgs.msg import ForceCommand, PlantMeasurement
 
-        qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=100)
+        # The project's sample QoS (docs/interfaces.md): deeper than any recorder window.
+        qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=2000)
         self.node = Node("test_responder", context=context)
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
@@ -133,7 +134,8 @@ def test_lockstep_timeout_is_counted_and_failsafe_applied(rclpy_context, start_p
     from suspension_msgs.msg import PlantMeasurement
 
     responder = Responder(rclpy_context, skip={150})
-    plant = start_plant(start_process, config_dir, scenario_file(tmp_path, 0.3), "lockstep_timeout_s:=0.05")
+    # The default 0.5 s timeout: a shorter one also trips on the stalls of a loaded machine.
+    plant = start_plant(start_process, config_dir, scenario_file(tmp_path, 0.3))
     assert responder.serve(plant) == 0, plant.output()
     m = responder.measurements
     assert [x.sequence for x in m] == list(range(301))

@@ -9,6 +9,10 @@ string bag_path
 # Topics being recorded and, per topic, the messages written to the bag so far.
 string[] topics
 uint64[] messages_written
+# Per topic, the publishers the recorder's subscription is matched with: a lockstep plant
+# starts only once its measurement and command topics have one each (a reader that matches
+# a writer late misses what came before).
+uint32[] publishers_matched
 # Messages received but not written (e.g. the disk is full); > 0 means the bag is incomplete.
 uint64 write_errors
 # True once the recorder has stopped writing (closed the bag, or a write failed).

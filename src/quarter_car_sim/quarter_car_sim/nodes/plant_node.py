@@ -42,6 +42,7 @@ from rclpy.signals import SignalHandlerGuardCondition
 from rosgraph_msgs.msg import Clock
 
 from quarter_car_sim.actuator import Actuator, ActuatorLimits
+from quarter_car_sim.nodes.qos import PROGRESS_QOS, SAMPLE_QOS
 from quarter_car_sim.cli import EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, init_ros, print_error, \
     refuse_unknown_parameters
 from quarter_car_sim.plant import PlantState, make_backend
@@ -49,10 +50,7 @@ from quarter_car_sim.scenario import load_scenario
 from quarter_car_sim.vehicle import ConfigError, load_vehicle, resolve_path
 from suspension_msgs.msg import ForceCommand, PlantMeasurement, RecorderProgress
 
-# docs/interfaces.md
-SAMPLE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=2000)
 CLOCK_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=1)
-PROGRESS_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=1)
 SERVICE_PERIOD_STEPS = 50   # serve parameter services every 50 steps (cheap, yet responsive)
 GRAPH_CHECK_PERIOD_STEPS = 20   # look for foreign publishers every 20 steps (two graph queries, ~4 us each)
 FOREIGN_LINGER_S = 2.0          # a plant that met another graph stays visible this long, so that it notices too
@@ -228,6 +226,7 @@ class PlantNode(Node):
         # What the recorder has written of the measurement and command topics (-1: not heard yet).
         self._recorded_measurements = -1
         self._recorded_commands = -1
+        self._recorder_matched = False   # its subscriptions have matched our publisher and the controller's
         self._recorder_problem = ""
         self._measurement_msg = PlantMeasurement()
         self._measurement_msg.header.frame_id = self.backend.name
@@ -251,12 +250,17 @@ class PlantNode(Node):
 
     def _on_command(self, msg: ForceCommand) -> None:
         sequence = msg.measurement_sequence
+        published = self._published_sequence
         if self.pacing == "lockstep":
-            accepted = sequence == self._published_sequence
-        else:  # the answer to the newest measurement, or a repeat of it; never one not yet sent
-            accepted = self._cmd_sequence <= sequence <= self._published_sequence
+            accepted, late = sequence == published, sequence < published
+        else:
+            # Real time: an answer to a recent measurement (no older than the watchdog: one
+            # computed from older data is no fresher than none), never one not yet sent.
+            oldest = published - self.watchdog_timeout_ns // self.dt_ns
+            accepted = max(self._cmd_sequence, oldest) <= sequence <= published
+            late = sequence < published and not accepted
         if not accepted:
-            if self.pacing == "lockstep" and sequence < self._published_sequence:
+            if late:
                 self.counters.late_commands += 1
             else:
                 self.counters.unexpected_commands += 1
@@ -268,6 +272,9 @@ class PlantNode(Node):
 
     def _on_progress(self, msg: RecorderProgress) -> None:
         written = dict(zip(msg.topics, msg.messages_written))
+        matched = dict(zip(msg.topics, msg.publishers_matched))
+        self._recorder_matched = all(matched.get(t, 0) >= 1 for t in (self._meas_pub.topic_name,
+                                                                       self._cmd_sub.topic_name))
         for attribute, topic in (("_recorded_measurements", self._meas_pub.topic_name),
                                  ("_recorded_commands", self._cmd_sub.topic_name)):
             if topic not in written:
@@ -448,9 +455,9 @@ class PlantNode(Node):
         if self.wait_for_subscribers and (self._meas_pub.get_subscription_count() < self.wait_for_subscribers
                                           or self._cmd_sub.get_publisher_count() < 1):
             return False
-        if self.recorder_window_steps:  # the recorder's first progress message (it names its topics)
+        if self.recorder_window_steps:  # the recorder's progress: it names its topics and matched publishers
             self._take_progress(None)
-            if self._recorded_measurements < 0 and not self._recorder_problem:
+            if not self._recorder_problem and (self._recorded_measurements < 0 or not self._recorder_matched):
                 return False
         return True
 
@@ -473,8 +480,11 @@ class PlantNode(Node):
             if time.monotonic() > deadline:
                 recorder = ""
                 if self.recorder_window_steps:
-                    recorder = (", recorder progress " + ("seen" if self._recorded_measurements >= 0 else "not seen")
-                                + f" on {self._progress_sub.topic_name}")
+                    seen = self._recorded_measurements >= 0
+                    recorder = (f", recorder progress {'seen' if seen else 'not seen'} on "
+                                f"{self._progress_sub.topic_name}"
+                                + ("" if not seen or self._recorder_matched else
+                                   " (its subscriptions not yet matched with the plant and the controller)"))
                 raise RunFailure(
                     f"startup_timeout_s passed: {self._meas_pub.get_subscription_count()} of "
                     f"{self.wait_for_subscribers} measurement subscriptions, "

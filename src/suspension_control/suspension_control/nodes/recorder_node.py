@@ -38,6 +38,7 @@ from suspension_msgs.msg import RecorderProgress
 
 from quarter_car_sim.cli import (EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, check_output_file, init_ros,
                                  print_error, refuse_unknown_parameters)
+from quarter_car_sim.nodes.qos import PROGRESS_QOS
 from suspension_control.nodes.executors import make_executor
 from suspension_control.recording import (BagSummary, BagWriteError, BagWriteFailed, BagWriter, QosProfile,
                                           UnknownMessageTypeError, lookup_definition, normalize_type_name)
@@ -47,10 +48,6 @@ DEFAULT_TYPES = ["suspension_msgs/msg/PlantMeasurement", "suspension_msgs/msg/Fo
                  "suspension_msgs/msg/ControllerStatus"]
 DEFAULT_PROGRESS_TOPIC = "/suspension/recorder_progress"
 _RUNTIME_PARAMETERS = {"stop_after_idle_s", "flush_interval_s"}
-# The plant waits on the latest progress only: reliable, the newest one kept, no history
-# for late joiners (a stale count would let a plant run ahead).
-PROGRESS_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=1,
-                          durability=DurabilityPolicy.VOLATILE)
 TICK_PERIOD_S = 0.1
 STOPPED_ACK_TIMEOUT_S = 1.0  # how long the last progress message may take to be acknowledged
 
@@ -267,6 +264,9 @@ class RecorderNode(Node):
             msg.messages_written = array.array("Q", [held.get(t, 0) for t in self._topics])
         else:
             msg.messages_written = array.array("Q", self._written)
+        subscriptions = self._raw_subscriptions
+        msg.publishers_matched = array.array("I", [subscriptions[t].get_publisher_count() if t in subscriptions else 0
+                                                   for t in self._topics])
         msg.write_errors = self.write_errors
         msg.stopped = stopped
         if stopped:

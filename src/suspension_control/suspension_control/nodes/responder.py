@@ -10,14 +10,11 @@ from __future__ import annotations
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from quarter_car_sim.nodes.qos import SAMPLE_QOS
 from suspension_msgs.msg import ForceCommand, PlantMeasurement
 
 from suspension_control.nodes.executors import make_executor, spin_until_shutdown
-
-# docs/interfaces.md: measurement and command QoS.
-SAMPLE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=100)
 
 
 class Responder(Node):
