@@ -22,6 +22,23 @@ done
 export LD_LIBRARY_PATH="$_sus_ld${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
 export _ROS_WHEELS_BOOTSTRAP_COMPLETE=1
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
+# Closed by default (docs/install.md, "Network exposure"): unless you chose a Fast DDS profile,
+# every process started from here binds its sockets to 127.0.0.1 and discovers peers on this
+# machine only (config/dds/loopback.xml). With that profile the discovery range must be
+# SYSTEM_DEFAULT: LOCALHOST (or ROS_LOCALHOST_ONLY=1) makes rmw_fastrtps add its own UDP
+# transport, whose sockets are bound to every interface.
+if [ -z "${FASTRTPS_DEFAULT_PROFILES_FILE:-}" ] && [ -z "${FASTDDS_DEFAULT_PROFILES_FILE:-}" ]; then
+  export FASTRTPS_DEFAULT_PROFILES_FILE="$_sus_root/config/dds/loopback.xml"
+  export FASTDDS_DEFAULT_PROFILES_FILE="$FASTRTPS_DEFAULT_PROFILES_FILE"  # the name Fast DDS 3 reads
+  case "${ROS_AUTOMATIC_DISCOVERY_RANGE:-}" in
+    ""|LOCALHOST) export ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT ;;
+  esac
+  if [ "${ROS_LOCALHOST_ONLY:-}" = 1 ]; then unset ROS_LOCALHOST_ONLY; fi
+else
+  # Your own profile: Fast DDS 2 reads the first name, Fast DDS 3 the second; either one set counts.
+  export FASTRTPS_DEFAULT_PROFILES_FILE="${FASTRTPS_DEFAULT_PROFILES_FILE:-$FASTDDS_DEFAULT_PROFILES_FILE}"
+  export FASTDDS_DEFAULT_PROFILES_FILE="${FASTDDS_DEFAULT_PROFILES_FILE:-$FASTRTPS_DEFAULT_PROFILES_FILE}"
+fi
 # shellcheck disable=SC1091
 source "$_sus_ws/install/setup.bash"
 export SUSPENSION_ROOT="$_sus_root"
