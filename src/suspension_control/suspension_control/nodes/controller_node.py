@@ -162,12 +162,14 @@ class ControllerNode(Node):
                                f"{setup.settings.transfer_time_s} s transfer")
 
     # --- measurements and updates -------------------------------------------------
-    def _input_faults(self, msg: PlantMeasurement) -> int:
-        """Faults of the measurement about to be applied: plant fail-safe, jump since the last update."""
+    def _realtime_input_faults(self, msg: PlantMeasurement) -> int:
+        """Real time: the plant's fail-safe flags, and a jump since the measurement of the previous update."""
         faults = FAULT_INPUT_INTERRUPTED if msg.flags & PLANT_FAILSAFE_FLAGS else 0
         sequence = msg.sequence
-        # More plant time since the previous update than a stale input (a stopped and resumed
-        # controller, a plant that restarted): the state no longer follows the plant.
+        # More plant time since the previous update than a stale input: the loop was held up
+        # (a stopped and resumed controller) or the stream moved (a restarted plant), and the
+        # controller's state no longer follows the plant. (In lockstep every measurement is
+        # answered, so the sequence monitor alone sees such jumps.)
         if sequence_advance(sequence, self._applied_sequence) > self.sequences.jump_limit:
             faults |= FAULT_INPUT_INTERRUPTED
         self._applied_sequence = sequence
@@ -198,7 +200,7 @@ class ControllerNode(Node):
         if msg is None:  # nothing to answer before the plant starts
             return
         stale = time.monotonic_ns() - self._latest_ns > self._stale_timeout_ns
-        self._update(msg, stale, faults | self._input_faults(msg))
+        self._update(msg, stale, faults | self._realtime_input_faults(msg))
 
     def _answer_lockstep(self) -> None:
         """The lockstep answering thread: wait on the subscription, answer each measurement."""
@@ -233,9 +235,11 @@ class ControllerNode(Node):
                     return
                 if kind == JUMP:  # answered (a restarted plant waits for it), in fail-safe
                     faults |= FAULT_INPUT_INTERRUPTED
+            if msg.flags & PLANT_FAILSAFE_FLAGS:  # our previous answer was not applied (it timed out)
+                faults |= FAULT_INPUT_INTERRUPTED
             if not sequences.stamp_plausible(msg.sequence, msg.header.stamp.sec, msg.header.stamp.nanosec):
                 faults |= FAULT_IMPLAUSIBLE_STAMP
-            self._update(msg, False, faults | self._input_faults(msg))
+            self._update(msg, False, faults)
             finish = time.monotonic_ns()
             last = self._last_update_ns
             self.statistics.record((start - last) * 1e-9 if last is not None else float("nan"), (finish - start) * 1e-9)
