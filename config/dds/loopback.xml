@@ -37,6 +37,19 @@
       </transport_descriptor>
     </transport_descriptors>
 
+    <!-- Reliable writers announce what they hold every 50 ms (Fast DDS's default: 3 s), so a
+         sample dropped on the way (a full socket buffer under load) is repaired within about
+         50 ms. With 3 s a lockstep run stalled for seconds: its recorder waited on the repair,
+         fell idle and closed the bag; the plant, holding for the recorder, then failed. -->
+    <data_writer profile_name="suspension_writer" is_default_profile="true">
+      <times>
+        <heartbeatPeriod>
+          <sec>0</sec>
+          <nanosec>50000000</nanosec>
+        </heartbeatPeriod>
+      </times>
+    </data_writer>
+
     <participant profile_name="suspension_loopback" is_default_profile="true">
       <rtps>
         <useBuiltinTransports>false</useBuiltinTransports>
