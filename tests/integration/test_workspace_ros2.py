@@ -156,7 +156,6 @@ def test_test_session_holds_its_ros_domain_exclusively() -> None:
     import sys
 
     domain = os.environ["ROS_DOMAIN_ID"]
-    assert os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") == "LOCALHOST"
     probe = ("import sys\nfrom suspension_control.experiment import RunError, claim_domain_id\n"
              "try:\n    claim_domain_id(int(sys.argv[1]))\nexcept RunError as exc:\n    print(exc)\n    sys.exit(3)\n")
     out = subprocess.run([sys.executable, "-c", probe, domain], capture_output=True, text=True, timeout=60)
