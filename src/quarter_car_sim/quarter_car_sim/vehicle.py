@@ -144,19 +144,41 @@ def _read_bounded(path: Path) -> bytes:
         os.close(fd)
 
 
+def _node_children(node: yaml.Node) -> list:
+    if isinstance(node, yaml.MappingNode):
+        return [item for pair in node.value for item in pair]
+    if isinstance(node, yaml.SequenceNode):
+        return node.value
+    return []
+
+
+def _has_shared_nodes(root: yaml.Node) -> bool:
+    """True when a node is reached twice (an alias): a plain tree, the usual case, is checked in one walk."""
+    seen = {id(root)}
+    stack = [root]
+    scalar = yaml.ScalarNode
+    while stack:
+        node = stack.pop()
+        if type(node) is scalar:
+            continue
+        for child in _node_children(node):
+            key = id(child)
+            if key in seen:
+                return True
+            seen.add(key)
+            if type(child) is not scalar:
+                stack.append(child)
+    return False
+
+
 def _check_alias_expansion(root: yaml.Node, path: Path) -> None:
     """Refuse a node graph whose aliases expand it by more than :data:`MAX_YAML_ALIAS_NODES`.
 
     Counts the nodes of the document as every consumer walks it (an aliased node once per
     reference), with each distinct node visited once, so a bomb costs no more than its size.
     """
-    def children(node: yaml.Node) -> list:
-        if isinstance(node, yaml.MappingNode):
-            return [item for pair in node.value for item in pair]
-        if isinstance(node, yaml.SequenceNode):
-            return node.value
-        return []
-
+    if not _has_shared_nodes(root):
+        return
     expanded: dict[int, int] = {}  # id(node) -> nodes of its expansion
     on_path: set[int] = set()
     stack: list[tuple[yaml.Node, bool]] = [(root, False)]
@@ -165,7 +187,7 @@ def _check_alias_expansion(root: yaml.Node, path: Path) -> None:
         key = id(node)
         if finished:
             on_path.discard(key)
-            expanded[key] = 1 + sum(expanded[id(child)] for child in children(node))
+            expanded[key] = 1 + sum(expanded[id(child)] for child in _node_children(node))
             continue
         if key in expanded:
             continue
@@ -173,7 +195,7 @@ def _check_alias_expansion(root: yaml.Node, path: Path) -> None:
             raise ConfigError(path, "<yaml>", "recursive YAML alias (a node that contains itself)")
         on_path.add(key)
         stack.append((node, True))
-        stack.extend((child, False) for child in children(node) if id(child) not in expanded)
+        stack.extend((child, False) for child in _node_children(node) if id(child) not in expanded)
     if expanded[id(root)] > len(expanded) + MAX_YAML_ALIAS_NODES:
         raise ConfigError(path, "<yaml>", f"YAML aliases expand the document beyond the limit of "
                                           f"{MAX_YAML_ALIAS_NODES} added nodes (MAX_YAML_ALIAS_NODES)")

@@ -45,3 +45,18 @@ def make_vertex_set(gains_n_m: Sequence[float], *, build: Callable, augment: Cal
 @pytest.fixture
 def vertex_set_factory(acceleration_feedback, controller_set_factory) -> Callable[..., VertexControllerSet]:
     return functools.partial(make_vertex_set, build=controller_set_factory, augment=acceleration_feedback)
+
+
+@pytest.fixture
+def alias_bomb(tmp_path) -> "Path":
+    """A 342-byte "billion laughs" YAML file: 9 levels of 9 aliases, 9**9 strings once expanded."""
+    from pathlib import Path
+
+    text = 'a: &a ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]\n'
+    previous = "a"
+    for name in "bcdefghi":
+        text += f"{name}: &{name} [" + ",".join([f"*{previous}"] * 9) + "]\n"
+        previous = name
+    path = Path(tmp_path) / "bomb.yaml"
+    path.write_text(text)
+    return path

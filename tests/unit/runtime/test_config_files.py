@@ -14,15 +14,6 @@ from quarter_car_sim.vehicle import MAX_YAML_ALIAS_NODES, MAX_YAML_FILE_BYTES, C
 REPO = Path(__file__).resolve().parents[3]
 
 
-def billion_laughs() -> str:
-    text = 'a: &a ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]\n'
-    previous = "a"
-    for name in "bcdefghi":
-        text += f"{name}: &{name} [" + ",".join([f"*{previous}"] * 9) + "]\n"
-        previous = name
-    return text
-
-
 def refusal(path) -> ConfigError:
     with pytest.raises(ConfigError) as err:
         load_yaml_file(path)
@@ -40,9 +31,8 @@ def test_every_shipped_yaml_file_loads_as_before() -> None:
         assert load_yaml_file(path) == yaml.safe_load(path.read_text()), path
 
 
-def test_alias_bomb_is_refused_before_it_is_built(tmp_path: Path) -> None:
-    path = tmp_path / "bomb.yaml"
-    path.write_text(billion_laughs())
+def test_alias_bomb_is_refused_before_it_is_built(alias_bomb: Path) -> None:
+    path = alias_bomb
     assert path.stat().st_size < 400
     tracemalloc.start()
     try:

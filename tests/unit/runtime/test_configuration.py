@@ -199,18 +199,18 @@ def test_background_build_times_out_and_refuses_while_the_late_one_runs() -> Non
             builder.build({"strategy": "passive"}, base_dir=REPO)
     builder._late.join(60.0)
     assert not builder.busy
+    builder.timeout_s = 30.0  # (a build of 1 ms may not be done in 1 ms on a loaded machine)
     assert isinstance(builder.build({"strategy": "passive"}, base_dir=REPO).strategy, PassiveStrategy)
 
 
 @pytest.mark.parametrize("kind", ["alias_bomb", "dev_zero", "fifo", "too_big"])
-def test_hostile_controller_files_are_refused_at_once(tmp_path: Path, kind: str) -> None:
+def test_hostile_controller_files_are_refused_at_once(tmp_path: Path, alias_bomb: Path, kind: str) -> None:
     """What a run-time controller_file may point at: refused naming the file, before any work."""
     import os
     import tracemalloc
     from quarter_car_sim.vehicle import MAX_YAML_FILE_BYTES
     if kind == "alias_bomb":
-        path = tmp_path / "bomb.yaml"
-        path.write_text(billion_laughs())
+        path = alias_bomb
     elif kind == "dev_zero":
         path = Path("/dev/zero")
     elif kind == "fifo":
@@ -233,13 +233,3 @@ def test_hostile_controller_files_are_refused_at_once(tmp_path: Path, kind: str)
     assert {"alias_bomb": "aliases", "dev_zero": "character device", "fifo": "FIFO",
             "too_big": "MAX_YAML_FILE_BYTES"}[kind] in message
 
-
-def billion_laughs() -> str:
-    """The classic: 9 levels of 9 aliases, under 400 bytes, 9**9 strings once expanded."""
-    text = 'a: &a ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]\n'
-    previous = "a"
-    for name in "bcdefghi":
-        text += f"{name}: &{name} [" + ",".join([f"*{previous}"] * 9) + "]\n"
-        previous = name
-    assert len(text) < 400
-    return text

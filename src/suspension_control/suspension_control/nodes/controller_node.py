@@ -6,13 +6,13 @@ Subscribes to PlantMeasurement, publishes ForceCommand and ControllerStatus (top
 and QoS: docs/interfaces.md). The numerical work is in ``suspension_control.runtime``;
 this node declares the parameters, converts messages and owns the loop (docs/controller.md).
 
-Threads: the main thread spins the node's executor (parameter services; the status timer
-in real time). The measurements are answered in a thread of their own, which takes them
-from the subscription of a helper node that no executor spins: the 1 kHz loop in real
-time, a wait on the subscription in lockstep. So a parameter change, which waits for its
-files to load and its law to build (in a third thread, at most ``load_timeout_s``), never
-holds up an answer; the threads share only the interpreter lock (the switch interval is
-:data:`SWITCH_INTERVAL_S`).
+Threads: the main thread spins the node's executor (the parameter services). The
+measurements are answered, and the status published, in a thread of their own, which takes
+the measurements from the subscription of a helper node that no executor spins: the
+1 kHz loop in real time, a wait on the subscription in lockstep. So a parameter change,
+which waits for its files to load and its law to build (in a third thread, at most
+``load_timeout_s``), never holds up an answer; the threads share only the interpreter
+lock (the switch interval is :data:`SWITCH_INTERVAL_S`).
 
 The command-line contract of :mod:`quarter_car_sim.cli`: a bad params file, an unknown
 parameter, a bad value or an invalid file refuse to start with one line naming it, exit
@@ -151,8 +151,10 @@ class ControllerNode(Node):
             self._answering = threading.Thread(target=self._answer_lockstep, name="controller-lockstep", daemon=True)
             self._answering.start()
         else:
-            self.create_timer(status_period_s, self._publish_status_safely)
-            self.loop = PeriodicLoop(setup.settings.sample_time_s, self._realtime_update, self.statistics)
+            # The status is published from the loop too (every status period's worth of
+            # updates, after the command): it goes on while the main thread waits for a build.
+            self._cycles = 0
+            self.loop = PeriodicLoop(setup.settings.sample_time_s, self._realtime_cycle, self.statistics)
             self.loop.start()
         for note in setup.notes:
             self.get_logger().info(note)
@@ -174,6 +176,12 @@ class ControllerNode(Node):
             faults |= FAULT_INPUT_INTERRUPTED
         self._applied_sequence = sequence
         return faults
+
+    def _realtime_cycle(self) -> None:
+        self._realtime_update()
+        self._cycles += 1
+        if self._cycles % self._status_every == 0:
+            self._publish_status_safely()
 
     def _realtime_update(self) -> None:
         handle, msg_type = self._reader.handle, self._reader.msg_type

@@ -106,7 +106,8 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec("measurement_topic", "/suspension/measurement", "PlantMeasurement topic", runtime=False),
     ParameterSpec("command_topic", "/suspension/force_command", "ForceCommand topic", runtime=False),
     ParameterSpec("status_topic", "/suspension/controller_status", "ControllerStatus topic", runtime=False),
-    ParameterSpec("status_rate_hz", 10.0, "ControllerStatus rate [Hz] (of sim time in lockstep)", 0.1, 100.0,
+    ParameterSpec("status_rate_hz", 10.0, "ControllerStatus rate [Hz] (of sim time in lockstep, of loop updates in "
+                  "real time)", 0.1, 100.0,
                   runtime=False),
     ParameterSpec("force_limit_n", 3000.0, "Force bound of the command, +- [N]; read-only at run time (safety: it "
                   "also bounds the fail-safe damping force, the actuator being the car's only damper)", 1.0, 1e5,
@@ -114,8 +115,9 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec("failsafe_damping_n_s_m", 1500.0, "Damping of the fail-safe passive law [N s/m]; read-only at run "
                   "time (safety: the safe state validated at start)", 0.0, 1e5, runtime=False),
     ParameterSpec("stale_timeout_s", 0.02, "Stale input [s]: no measurement for this long (real-time mode, steady "
-                  "clock), or a sequence jump of more than this many sample times (both modes); at run time only "
-                  "lowered (the start value is the bound)", 1e-3, 10.0, envelope=AT_MOST_START),
+                  "clock), or a sequence jump of more plant time than this (stale_timeout_s / sample_time_s samples, "
+                  "both modes); at run time only lowered (the start value is the bound)", 1e-3, 10.0,
+                  envelope=AT_MOST_START),
     ParameterSpec("deflection_margin_m", 0.02, "A deflection beyond a travel bound by more than this is "
                   "out of range [m]; at run time only lowered (the start value is the bound)", 0.0, 1.0,
                   envelope=AT_MOST_START),
