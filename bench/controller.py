@@ -232,7 +232,6 @@ def main(argv: list[str] | None = None) -> int:
     if args.controller_file:
         args.controller_file = str(Path(args.controller_file).resolve())
     os.environ["ROS_DOMAIN_ID"] = str(claim_domain_id())   # a domain of its own (lock file)
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.chdir(REPO)
     if "compute" not in args.skip:
         bench_compute(args.updates, args.controller_file)

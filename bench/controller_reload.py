@@ -147,7 +147,6 @@ def main(argv: list[str] | None = None) -> int:
     from suspension_control.experiment import claim_domain_id
 
     os.environ["ROS_DOMAIN_ID"] = str(claim_domain_id())  # a domain of its own (lock file)
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.chdir(REPO)
     bench_refusals()
     if not args.skip_loop:

@@ -177,7 +177,6 @@ def serve_responder(mode: str) -> None:
 def _env() -> dict[str, str]:
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(claim_domain_id())   # a domain of its own for each run (lock file)
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     return env
 
 
@@ -223,7 +222,6 @@ def ping_ceiling(steps: int, mode: str) -> float:
 
     env = _env()
     os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     responder = subprocess.Popen(responder_argv(mode), env=env, stdout=subprocess.DEVNULL,
                                  stderr=subprocess.DEVNULL, start_new_session=True)
     context = Context()

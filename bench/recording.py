@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import random
 import subprocess
 import sys
 import tempfile
@@ -103,9 +102,7 @@ def bare_loop_overruns(seconds: float = 2.0) -> tuple[float, float]:
 
 
 def recorder_run(rate_hz: float, seconds: float, folder: Path, executor: str) -> tuple[list[int], list[int], float]:
-    env = dict(os.environ, ROS_DOMAIN_ID=str(random.randint(101, 200)), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    env.pop("ROS_LOCALHOST_ONLY", None)
-    # Fast DDS domain ids above 232 overflow its ports; 101..200 keep clear of the test fixture's 1..100.
+    env = dict(os.environ, ROS_DOMAIN_ID=str(claim_domain_id()))
     bag = folder / f"bench_{int(rate_hz)}.mcap"
     rec = subprocess.Popen([str(RECORDER), "--ros-args", "--params-file", str(REPO / "config/recording/recorder.yaml"),
                             "-p", f"output_path:={bag}", "-p", "overwrite:=true", "-p", "stop_after_idle_s:=1.5",

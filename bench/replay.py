@@ -165,9 +165,8 @@ def main() -> None:
     from suspension_control.recording import read_bag
 
     domain = claim_domain_id()
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    env.pop("ROS_LOCALHOST_ONLY", None)
-    os.environ.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
     context = Context()
     rclpy.init(context=context, domain_id=domain)
     receiver = Receiver(context)

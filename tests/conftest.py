@@ -1,8 +1,9 @@
 """Shared pytest fixtures.
 
-Every test session gets its own ROS domain and localhost-only discovery, so that two
-test runs on one machine (or another ROS program) never cross-talk. Child processes
-started by the tests inherit it.
+Every test session claims a ROS domain of its own (a lock file per domain, shared with the
+demo and the benchmarks), so that two test runs on one machine (or a demo beside them)
+never cross-talk. Child processes started by the tests inherit it. Discovery and sockets
+stay on this machine through the environment of ros2_ws/env.sh (config/dds/loopback.xml).
 """
 from __future__ import annotations
 
@@ -21,8 +22,6 @@ CONFIG_DIR = REPO_ROOT / "config"
 if "SUSPENSION_TEST_DOMAIN_ID" not in os.environ:
     os.environ["SUSPENSION_TEST_DOMAIN_ID"] = str(claim_domain_id())
 os.environ["ROS_DOMAIN_ID"] = os.environ["SUSPENSION_TEST_DOMAIN_ID"]
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-os.environ.pop("ROS_LOCALHOST_ONLY", None)
 
 
 @pytest.fixture(scope="session")
