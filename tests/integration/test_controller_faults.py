@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 import os
-import re
 import signal
 import threading
 import time
@@ -68,11 +67,6 @@ class LiveListener(Listener):
         from rclpy.serialization import deserialize_message
         raw = self._raw["command"]
         return deserialize_message(raw[-1], self.command_sub.msg_type) if raw else None
-
-    def newest_command_sequence(self) -> int:
-        from rclpy.serialization import deserialize_message
-        raw = self._raw["command"]
-        return deserialize_message(raw[-1], self.command_sub.msg_type).measurement_sequence if raw else -1
 
     def commands_in_order(self) -> list:
         """Every command received, in arrival order (after :meth:`close`)."""
@@ -211,10 +205,30 @@ def test_runtime_controller_file_bomb_dev_zero_and_fifo_are_refused_while_answer
     assert proc.running() and "Traceback" not in proc.output()
 
 
-def test_a_runtime_load_never_holds_up_the_lockstep_answers(start_process, stand_in, tmp_path: Path) -> None:
-    """The shipped LPV file takes a good fraction of a second to load and build: answers go on meanwhile."""
+def write_large_lpv_file(path: Path, write_controller_file, order: int = 60) -> Path:
+    """A valid LPV file of ``order`` states (a chain of 200 Hz low passes): seconds to load and build, not ms."""
+    from suspension_control.design.models import StateSpace
+
+    w = 2 * math.pi * 200.0
+
+    def chain(gain_n_m: float, direct_n_m: float) -> StateSpace:
+        a = -w * np.eye(order) + w * np.eye(order, k=-1)
+        b = np.zeros((order, 1))
+        b[0, 0] = w
+        c = np.zeros((1, order))
+        c[0, -1] = -gain_n_m
+        return StateSpace(a, b, c, np.array([[-direct_n_m]]))
+
+    return write_controller_file(path, [chain(5000.0, 500.0), chain(1250.0, 1000.0)])
+
+
+def test_a_runtime_load_never_holds_up_the_lockstep_answers(start_process, stand_in, tmp_path: Path,
+                                                           write_controller_file) -> None:
+    """A large controller file takes a while to load and build: the answers go on meanwhile."""
     lpv_file = write_test_lpv_file(tmp_path / "lpv.yaml")
-    start_controller(start_process, "mode:=lockstep", f"controller_file:={lpv_file}", *TEST_SCHEDULE)
+    large = write_large_lpv_file(tmp_path / "large.yaml", write_controller_file)
+    start_controller(start_process, "mode:=lockstep", f"controller_file:={lpv_file}", *TEST_SCHEDULE,
+                     "load_timeout_s:=60.0")  # however loaded the machine
     stand_in.wait_for_controller()
     for k in range(150):
         stand_in.step(k, *sine(k))
@@ -222,8 +236,7 @@ def test_a_runtime_load_never_holds_up_the_lockstep_answers(start_process, stand
     from rclpy.parameter import Parameter
     client = stand_in.node.create_client(SetParametersAtomically, "/controller_node/set_parameters_atomically")
     assert client.wait_for_service(timeout_sec=10.0)
-    change = {"controller_file": str(REPO / LPV_PARAMS["controller_file"]), "rho_min": 0.0, "rho_max": 1.0,
-              "schedule_comfort_fraction": 0.65, "schedule_limit_fraction": 0.75}  # the shipped file, its schedule
+    change = {"controller_file": str(large)}
     # A first call (refused) so that the request and reply paths are matched: the next request
     # is served at once, not once discovery catches up (meanwhile anything could be answered).
     warm_up = client.call_async(SetParametersAtomically.Request(
@@ -245,7 +258,7 @@ def test_a_runtime_load_never_holds_up_the_lockstep_answers(start_process, stand
     assert answered_meanwhile >= 3
     for k in range(k, k + 200):  # lockstep: a status every 100 answers
         stand_in.step(k, *sine(k))
-    status = stand_in.wait_status(lambda s: s.controller_file.endswith("controllers/lpv.yaml"), timeout_s=10.0)
+    status = stand_in.wait_status(lambda s: s.controller_file == str(large), timeout_s=10.0)
     assert status.strategy == "lpv"
 
 
@@ -495,11 +508,10 @@ def test_realtime_sigstop_sigcont_is_an_interrupted_input(start_process, listene
     wait_until(lambda: listener.command_count() > 2000, 60.0, "2 s of commands")
     stopped_at = listener.command_count()
     os.killpg(controller.proc.pid, signal.SIGSTOP)
-    try:  # until the plant has applied its own fail-safe for a while (watchdog)
-        wait_until(lambda: (m := listener.newest_measurement()) is not None
-                   and m.flags & m.FLAG_FAILSAFE_ACTIVE, 30.0, "the plant's watchdog")
-        wait_until(lambda: listener.measurement_count() > 0 and (m := listener.newest_measurement()) is not None
-                   and m.sequence - listener.newest_command_sequence() > 100, 30.0, "100 steps without commands")
+    try:  # the plant's watchdog has applied its own fail-safe, for 1 s of measurements received since the stop
+        received = listener.measurement_count()
+        wait_until(lambda: listener.measurement_count() > received + 1000, 60.0, "1 s of the run without it")
+        assert (m := listener.newest_measurement()).flags & m.FLAG_FAILSAFE_ACTIVE
     finally:
         os.killpg(controller.proc.pid, signal.SIGCONT)
     assert plant.wait(timeout=60) == 0, plant.tail()

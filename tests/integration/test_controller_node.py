@@ -306,11 +306,14 @@ def test_realtime_loop_stale_measurement_and_recovery(start_process, stand_in, t
     # The loop kept commanding (fail-safe) while the measurements stopped.
     during = stand_in.command_list[count_before:]
     assert len(during) > 100 and during[-1].failsafe
-    feed(k, 0.5)
+    end = feed(k, 0.5)
     recovered = stand_in.wait_status(lambda s: s.updates > stale.updates and s.fault_flags == 0
                                      and not s.failsafe_active)
     assert recovered.missed_periods >= 0 and proc.proc.poll() is None
-    assert not stand_in.command_list[-1].failsafe
+    # The first answer to the last sample fed is the strategy's (later ones go stale: fail-safe).
+    with stand_in._cond:
+        assert stand_in._cond.wait_for(lambda: any(c.measurement_sequence == end - 1 for c in stand_in.command_list), 5.0)
+        assert not next(c for c in stand_in.command_list if c.measurement_sequence == end - 1).failsafe
 
 
 @pytest.mark.parametrize("mode, sig", [("realtime", "SIGTERM"), ("lockstep", "SIGINT")])

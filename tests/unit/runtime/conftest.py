@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import functools
+from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
@@ -48,10 +49,8 @@ def vertex_set_factory(acceleration_feedback, controller_set_factory) -> Callabl
 
 
 @pytest.fixture
-def alias_bomb(tmp_path) -> "Path":
+def alias_bomb(tmp_path: Path) -> Path:
     """A 342-byte "billion laughs" YAML file: 9 levels of 9 aliases, 9**9 strings once expanded."""
-    from pathlib import Path
-
     text = 'a: &a ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]\n'
     previous = "a"
     for name in "bcdefghi":

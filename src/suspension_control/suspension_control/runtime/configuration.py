@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping, Optional
 
-from quarter_car_sim.vehicle import ConfigError, VehicleParameters, load_vehicle, load_yaml_file
+from quarter_car_sim.vehicle import ConfigError, VehicleParameters, load_vehicle
 from suspension_control.runtime.blended_controller import ANTI_WINDUP_MODES
 from suspension_control.runtime.scheduling import DeflectionScheduler, ScheduleSettings
 from suspension_control.runtime.strategies import (STRATEGY_NAMES, HinfStrategy, LeakyIntegrator,
