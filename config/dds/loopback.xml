@@ -15,8 +15,9 @@
     shared-memory port blocks every writer to that port for 1 s per attempt (a lock timeout
     compiled into Fast DDS 2.14, no profile setting), and opening a restarted peer's port may
     wait up to a third of healthy_check_timeout_ms; both would stall the 1 kHz controller
-    loop inside publish. UDP on the loopback interface has no lock shared with a peer, and the
-    lockstep round trip costs the same (docs/install.md, "Network exposure").
+    loop inside publish. UDP on the loopback interface has no lock shared with a peer, and its
+    lockstep throughput is the same within the measurement's spread (docs/install.md,
+    "Network exposure").
 
   To open the graph to a network on purpose, see docs/install.md ("Network exposure").
 -->
