@@ -88,7 +88,9 @@ class Receiver:
         """Wait until ``condition()`` holds (the replay has exited: only delivery is awaited)."""
         deadline = time.monotonic() + timeout_s
         while not condition():
-            assert time.monotonic() < deadline, f"{what}: not after {timeout_s} s ({len(self.got)} messages)"
+            if time.monotonic() > deadline:
+                counts = {t: sum(1 for topic, _, _ in self.got if topic == t) for t in (MEAS, CMD, STATUS)}
+                pytest.fail(f"{what}: not after {timeout_s} s; received {counts}, {len(self.clock)} /clock ticks")
             time.sleep(0.02)
 
     def close(self) -> None:
