@@ -195,6 +195,8 @@ def test_realtime_watchdog_applies_and_flags_failsafe(rclpy_context, start_proce
     ("force_bound_n:=-5.0", "force_bound_n"),
     ("backend:=adams", "backend"),
     ("vehicle_file:=no/such/vehicle.yaml", "vehicle_file"),
+    ("force_bound_nn:=100.0", "unknown parameter 'force_bound_nn'"),   # a typo: refused, not ignored
+    ("on_controller_loss:=retry", "on_controller_loss"),
 ])
 def test_bad_parameters_are_refused_naming_them(start_process, config_dir, tmp_path, override, named):
     plant = start_plant(start_process, config_dir, scenario_file(tmp_path), override)
