@@ -8,6 +8,7 @@ Exit codes (the same for nodes and tools):
 ``1``       the job ran and failed: data lost, a peer lost, a write failed, a check failed
 ``2``       bad input, nothing done: an unreadable params file, an unknown parameter, a bad
             value, a missing input file, an output folder that cannot be written
+``130``     a job that runs others (the demo) interrupted by Ctrl-C before it was done
 ==========  ==============================================================================
 
 A refusal is one line on standard error, ``<program>: error: <what>: <problem>``, naming
