@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -26,11 +27,13 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock
 
-from quarter_car_sim.cli import (EXIT_OK, EXIT_USAGE, UsageError, check_input_file, check_params_files, init_ros,
-                                 print_error, refuse_unknown_parameters)
+from quarter_car_sim.cli import (EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, check_input_file, check_params_files,
+                                 init_ros, print_error, refuse_unknown_parameters)
 from suspension_control.nodes.recorder_node import message_class
 from suspension_control.recording import BagReadError, UnknownMessageTypeError, read_bag
 from suspension_control.recording.playback import PlaybackError, ScheduledMessage, playback_schedule
+
+DELIVERY_TIMEOUT_S = 10.0  # after the last message: how long reliable subscribers may take to have it all
 
 
 @dataclass
@@ -38,6 +41,7 @@ class ReplaySummary:
     """What a replay published and how late (against its schedule)."""
 
     published: dict[str, int] = field(default_factory=dict)
+    unacknowledged: list[str] = field(default_factory=list)  # topics a reliable subscriber did not get whole
     lateness_s: list[float] = field(default_factory=list)
     interrupted: bool = False
 
@@ -167,6 +171,12 @@ class ReplayNode(Node):
             summary.lateness_s.append(now - item.offset_s)
             last_stamp_ns = max(last_stamp_ns, item.message.publish_time_ns)
             index += 1
+        if not summary.interrupted:
+            # Published is not delivered: a subscriber behind at the end would lose the tail when
+            # the publishers go away, so wait until the reliable ones have it all.
+            summary.unacknowledged = sorted(
+                topic for topic, pub in self._topic_publishers.items()
+                if not pub.wait_for_all_acked(Duration(seconds=DELIVERY_TIMEOUT_S)))
         return summary
 
 
@@ -238,7 +248,12 @@ def main(args: list[str] | None = None) -> int:
     code = EXIT_OK
     try:
         node = ReplayNode(parameter_overrides=overrides)
-        print(node.play().format(), flush=True)
+        summary = node.play()
+        print(summary.format(), flush=True)
+        if summary.unacknowledged:
+            print_error(program, f"not every message reached the subscribers of {', '.join(summary.unacknowledged)} "
+                                 f"within {DELIVERY_TIMEOUT_S:g} s after the last one")
+            code = EXIT_FAILURE
     except (KeyboardInterrupt, ExternalShutdownException):
         print("replay: interrupted", flush=True)
     except (UsageError, ValueError, BagReadError, PlaybackError, ParameterException) as exc:

@@ -129,6 +129,8 @@ class PeriodicLoop:
                 time.sleep(remaining * 1e-9)
             start = now()
             if end is not None and start >= end:
+                # Overslept past the end: the periods due before it were missed too.
+                self.missed_periods += max(0, -(-(end - t0) // period) - index)
                 break
             current = (start - t0) // period
             if current > index:
