@@ -36,10 +36,12 @@ class Publishers:
 
     def __init__(self, context) -> None:
         from rclpy.node import Node
-        from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
         from suspension_msgs.msg import ControllerStatus, ForceCommand, PlantMeasurement
 
-        qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=100)
+        from quarter_car_sim.nodes.qos import SAMPLE_QOS
+
+        qos = SAMPLE_QOS  # as the plant and the controller publish (depth 100 lost samples under load)
         self.node = Node("test_publishers", context=context)
         self.types = (PlantMeasurement, ForceCommand, ControllerStatus)
         self.pubs = [self.node.create_publisher(PlantMeasurement, TOPICS[0], qos),

@@ -42,9 +42,9 @@ from rclpy.signals import SignalHandlerGuardCondition
 from rosgraph_msgs.msg import Clock
 
 from quarter_car_sim.actuator import Actuator, ActuatorLimits
-from quarter_car_sim.nodes.qos import PROGRESS_QOS, SAMPLE_QOS
 from quarter_car_sim.cli import EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, init_ros, print_error, \
     refuse_unknown_parameters
+from quarter_car_sim.nodes.qos import PROGRESS_QOS, SAMPLE_QOS
 from quarter_car_sim.plant import PlantState, make_backend
 from quarter_car_sim.scenario import load_scenario
 from quarter_car_sim.vehicle import ConfigError, load_vehicle, resolve_path

@@ -34,11 +34,12 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
 from rclpy.exceptions import ParameterException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from suspension_msgs.msg import ControllerStatus, ForceCommand, PlantMeasurement
 
 from quarter_car_sim.cli import (EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, init_ros, one_line, print_error,
                                  refuse_unknown_parameters)
+from quarter_car_sim.nodes.qos import SAMPLE_QOS
 from suspension_control.nodes.executors import make_executor, spin_until_shutdown
 from suspension_control.runtime.configuration import (PARAMETERS, SPECS, BackgroundBuilder, SetupError,
                                                       build_controller, check_runtime_change, check_value,
@@ -49,8 +50,6 @@ from suspension_control.runtime.supervisor import (FAULT_IMPLAUSIBLE_STAMP, FAUL
                                                    ControllerRuntime, describe_faults)
 
 PROGRAM = "controller_node"
-DATA_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=2000,
-                      durability=DurabilityPolicy.VOLATILE)
 STATUS_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=10)
 #: The interpreter's thread switch interval in this process [s] (Python's default is 5 ms).
 #: A thread waiting for the interpreter lock gets it after at most about this long, so a
@@ -132,7 +131,7 @@ class ControllerNode(Node):
         self._latest_ns = 0
         self._last_update_ns: Optional[int] = None
         self._errors = 0
-        self._command_pub = self.create_publisher(ForceCommand, self._values["command_topic"], DATA_QOS)
+        self._command_pub = self.create_publisher(ForceCommand, self._values["command_topic"], SAMPLE_QOS)
         self._status_pub = self.create_publisher(ControllerStatus, self._values["status_topic"], STATUS_QOS)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         status_period_s = 1.0 / self._values["status_rate_hz"]
@@ -143,7 +142,7 @@ class ControllerNode(Node):
         self._reader_node = rclpy.create_node(self.get_name() + "_measurement_reader", context=self.context,
                                               namespace=self.get_namespace())
         self._reader = self._reader_node.create_subscription(
-            PlantMeasurement, self._values["measurement_topic"], lambda _msg: None, DATA_QOS)
+            PlantMeasurement, self._values["measurement_topic"], lambda _msg: None, SAMPLE_QOS)
         self.loop: Optional[PeriodicLoop] = None
         self._answering: Optional[threading.Thread] = None
         self._stop_answering = threading.Event()
