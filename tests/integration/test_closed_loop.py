@@ -42,7 +42,11 @@ def bump_runs(tmp_path_factory: pytest.TempPathFactory) -> dict:
 
 
 def test_every_run_is_complete(bump_runs: dict) -> None:
+    from suspension_control.analysis.integrity import check_integrity
+
     for label, (data, kpis) in bump_runs.items():
+        integrity = check_integrity(data, expected_duration_s=10.0)   # what `analyze` and the demo check
+        assert integrity.complete and integrity.lockstep_timeouts == 0, f"{label}: {integrity.verdict}"
         # 10 s at 1 kHz: samples 0..10000, every one answered (lockstep, no timeout).
         assert data.sequence[0] == 0 and np.all(np.diff(data.sequence) == 1), label
         assert data.time_s[-1] == pytest.approx(10.0, abs=2e-3), label
