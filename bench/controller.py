@@ -156,7 +156,7 @@ def bench_realtime(duration_s: float, controller_file: str | None = None) -> Non
     from rclpy.executors import SingleThreadedExecutor
 
     from suspension_control.nodes.controller_node import ControllerNode
-    from suspension_control.nodes.executors import make_executor
+    from suspension_ros.executors import make_executor
     from suspension_control.runtime.loop import PeriodicLoop, WindowStatistics
 
     print(f"== real-time loop, {duration_s:.0f} s each, the 2-DOF plant node running in real time")

@@ -29,7 +29,8 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def bench_refusals() -> None:
-    from quarter_car_sim.vehicle import ConfigError, load_yaml_file
+    from suspension_core.errors import ConfigError
+    from suspension_core.yaml_io import load_yaml_file
 
     text = 'a: &a ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]\n'
     previous = "a"

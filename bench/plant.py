@@ -78,12 +78,12 @@ def reference_cost_us(steps: int) -> float:
 def bench_physics(steps: int) -> None:
     from quarter_car_sim.plant import make_backend
     from quarter_car_sim.roads import StepRoad
-    from quarter_car_sim.vehicle import load_vehicle
+    from suspension_core.vehicle import load_vehicle
 
     vehicle = load_vehicle(ROOT / "config/vehicle/renault_scenic.yaml")
     cases: list[tuple[str, str, dict]] = [("two_dof (linear)", "two_dof", {})]
     try:
-        from quarter_car_sim.tables import load_suspension_tables
+        from suspension_core.tables import load_suspension_tables
 
         tables = load_suspension_tables(ROOT / "config/plant/suspension_tables.yaml")
         cases.append(("two_dof (tables)", "two_dof", {"tables": tables}))

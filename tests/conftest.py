@@ -74,7 +74,7 @@ def _with_acceleration_feedback(controller, c_sky_n_s_per_m: float, time_constan
     """
     import numpy as np
 
-    from suspension_control.design.models import StateSpace
+    from suspension_core.state_space import StateSpace
 
     n = controller.A.shape[0]
     a = np.block([[controller.A, np.zeros((n, 1))], [np.zeros((1, n)), np.full((1, 1), -1.0 / time_constant_s)]])
@@ -99,16 +99,16 @@ def _controller_set(controllers, inputs=("deflection_m",), c0_n_s_per_m: float =
     """
     import numpy as np
 
-    from quarter_car_sim.vehicle import VehicleParameters
-    from suspension_control.design.controller_file import (ControllerVertex, StateSpaceMatrices,
-                                                           VertexControllerSet, design_hash)
-    from suspension_control.design.discretize import discretize
+    from suspension_core.vehicle import VehicleParameters
+    from suspension_core.controller_file import ControllerVertex, VertexControllerSet, design_hash
+    from suspension_core.state_space import StateSpace
+    from suspension_core.discretize import discretize
 
     controllers = [controllers] if hasattr(controllers, "A") else list(controllers)
     lpv = len(controllers) == 2
     vertices = tuple(
-        ControllerVertex(np.array([bounds[i]]) if lpv else np.zeros(0), StateSpaceMatrices.from_state_space(k),
-                         StateSpaceMatrices.from_state_space(discretize(k, sample_time_s, "tustin")))
+        ControllerVertex(np.array([bounds[i]]) if lpv else np.zeros(0), StateSpace.from_system(k),
+                         StateSpace.from_system(discretize(k, sample_time_s, "tustin")))
         for i, k in enumerate(controllers))
     metadata = {"vehicle": VehicleParameters().to_dict()}
     return VertexControllerSet(
@@ -126,7 +126,7 @@ def controller_set_factory() -> Callable[..., object]:
 @pytest.fixture(scope="session")
 def write_controller_file() -> Callable[..., Path]:
     """``f(path, controllers, inputs=("deflection_m",))``: save a valid set (see above) and return ``path``."""
-    from suspension_control.design.controller_file import save_vertex_controllers
+    from suspension_core.controller_file import save_vertex_controllers
 
     def write(path: Path, controllers, inputs=("deflection_m",), **options) -> Path:
         save_vertex_controllers(_controller_set(controllers, inputs, **options), path)

@@ -1,7 +1,7 @@
 # Nonlinear suspension characteristics of the quarter car, referred to the wheel
 # (vertical force and travel at the wheel centre), relative to static equilibrium.
 # Representative curves (the identified Renault ones are not public): replace them with
-# measured data. Loaded by quarter_car_sim.tables.load_suspension_tables.
+# measured data. Loaded by suspension_core.tables.load_suspension_tables.
 #
 # Convention: z_def = z_s - z_us (negative = compression), and
 #   m_s z_s'' = -F_k(z_def) - F_c(z_def') + u

@@ -1,4 +1,4 @@
-# A payload on a flat road: a 100 kg passenger gets in (quarter_car_sim.payload). Its
+# A payload on a flat road: a 100 kg passenger gets in (suspension_core.payload). Its
 # weight acts on the chassis; heights and deflection stay relative to the unloaded
 # static equilibrium, so the passive car settles at z_def = -m g / k = -33.3 mm.
 scenario:

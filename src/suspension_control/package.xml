@@ -12,6 +12,9 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>suspension_msgs</exec_depend>
+  <exec_depend>suspension_core</exec_depend>
+  <exec_depend>suspension_ros</exec_depend>
+  <!-- Only the demo needs it: it starts plant_node as a process (no import). -->
   <exec_depend>quarter_car_sim</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>

@@ -207,7 +207,7 @@ def test_runtime_controller_file_bomb_dev_zero_and_fifo_are_refused_while_answer
 
 def write_large_lpv_file(path: Path, write_controller_file, order: int = 60) -> Path:
     """A valid LPV file of ``order`` states (a chain of 200 Hz low passes): seconds to load and build, not ms."""
-    from suspension_control.design.models import StateSpace
+    from suspension_core.state_space import StateSpace
 
     w = 2 * math.pi * 200.0
 

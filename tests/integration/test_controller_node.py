@@ -37,20 +37,20 @@ def controller_argv(params_file: str, *overrides: str) -> list[str]:
 
 def write_test_lpv_file(path: Path, gains_n_m: tuple[float, float] = (5000.0, 1250.0)) -> Path:
     """A valid two-vertex file over rho1 in [0.1, 0.9]: u_hinf = -(500 (1 + i) + g_i / (s / w + 1)) z_def."""
-    from quarter_car_sim.vehicle import VehicleParameters
-    from suspension_control.design.controller_file import (ControllerVertex, StateSpaceMatrices,
-                                                           VertexControllerSet, design_hash,
-                                                           save_vertex_controllers)
-    from suspension_control.design.discretize import discretize
-    from suspension_control.design.models import StateSpace
+    from suspension_core.vehicle import VehicleParameters
+    from suspension_core.controller_file import (ControllerVertex, VertexControllerSet, design_hash,
+                                                 save_vertex_controllers)
+    from suspension_core.state_space import StateSpace
+    from suspension_core.discretize import discretize
+    from suspension_core.state_space import StateSpace
 
     w = 2 * math.pi * 5.0
     vertices = []
     for index, (rho, gain) in enumerate(zip((0.1, 0.9), gains_n_m)):
         continuous = StateSpace(np.array([[-w]]), np.array([[w]]), np.array([[-gain]]),
                                 np.array([[-500.0 * (1 + index)]]))
-        vertices.append(ControllerVertex(np.array([rho]), StateSpaceMatrices.from_state_space(continuous),
-                                         StateSpaceMatrices.from_state_space(discretize(continuous, 1e-3, "tustin"))))
+        vertices.append(ControllerVertex(np.array([rho]), StateSpace.from_system(continuous),
+                                         StateSpace.from_system(discretize(continuous, 1e-3, "tustin"))))
     metadata = {"vehicle": VehicleParameters().to_dict()}
     controllers = VertexControllerSet("test_lpv", ("rho1",), np.array([[0.1, 0.9]]), tuple(vertices), 1e-3,
                                       "tustin", 1500.0, 1.0, design_hash(metadata, 1e-3, "tustin", 1500.0), metadata)
@@ -180,7 +180,7 @@ def test_refuses_to_start_with_a_bad_controller_file(start_process, tmp_path: Pa
     else:
         path, expect, strategy = EXAMPLE_LTI, ["example_lti.yaml", "lpv"], "lpv"
     proc = start_process(controller_argv("lpv.yaml", f"strategy:={strategy}", f"controller_file:={path}"))
-    assert proc.wait(timeout=30) == 2  # bad input: the contract of quarter_car_sim.cli
+    assert proc.wait(timeout=30) == 2  # bad input: the contract of suspension_core.cli
     out = proc.output()
     for word in expect:
         assert word in out, out

@@ -151,8 +151,8 @@ def test_two_input_controller_against_the_two_dof_plant_applies_the_file_law(
     u = C_d x + D_d y - c0 z_def', y = [z_def, z_s''], clipped to the force bound.
     """
     import numpy as np
-    from suspension_control.design.controller_file import load_vertex_controllers
-    from suspension_control.design.models import static_gain_controller
+    from suspension_core.controller_file import load_vertex_controllers
+    from suspension_core.linear_models import static_gain_controller
 
     law = acceleration_feedback(static_gain_controller([[-5000.0]]), 2000.0)
     path = write_controller_file(tmp_path / "two_input.yaml", law, ("deflection_m", "sprung_accel_m_s2"))

@@ -17,7 +17,7 @@ from typing import Iterator
 
 import pytest
 
-from quarter_car_sim.cli import EXIT_FAILURE, EXIT_OK, EXIT_USAGE
+from suspension_core.cli import EXIT_FAILURE, EXIT_OK, EXIT_USAGE
 from suspension_control.analysis.synthetic import simulate_step, write_synthetic_bag
 from suspension_control.recording import BagWriter, MessageDecoder, read_bag
 
@@ -172,7 +172,7 @@ def test_synthesize_writes_the_file_whole_and_nothing_else(tmp_path: Path) -> No
     assert out.returncode == EXIT_OK, out.stderr
     assert f"written {target}" in out.stdout
     assert sorted(p.name for p in target.parent.iterdir()) == ["k.yaml"]   # no temporary left beside it
-    from suspension_control.design.controller_file import load_vertex_controllers
+    from suspension_core.controller_file import load_vertex_controllers
     assert load_vertex_controllers(target).vertices
 
 

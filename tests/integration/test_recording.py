@@ -39,7 +39,7 @@ class Publishers:
         from rclpy.qos import QoSProfile, ReliabilityPolicy
         from suspension_msgs.msg import ControllerStatus, ForceCommand, PlantMeasurement
 
-        from quarter_car_sim.nodes.qos import SAMPLE_QOS
+        from suspension_ros.qos import SAMPLE_QOS
 
         qos = SAMPLE_QOS  # as the plant and the controller publish (depth 100 lost samples under load)
         self.node = Node("test_publishers", context=context)

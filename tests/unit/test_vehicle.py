@@ -3,7 +3,8 @@ from pathlib import Path
 
 import pytest
 
-from quarter_car_sim.vehicle import ConfigError, VehicleParameters, load_vehicle
+from suspension_core.errors import ConfigError
+from suspension_core.vehicle import VehicleParameters, load_vehicle
 
 
 def test_shipped_vehicle_matches_renault_scenic(config_dir: Path) -> None:

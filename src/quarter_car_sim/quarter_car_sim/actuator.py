@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
 
-from quarter_car_sim.vehicle import ConfigError
+from suspension_core.errors import ConfigError
 
 
 @dataclass(frozen=True)

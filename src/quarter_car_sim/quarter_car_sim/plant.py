@@ -14,14 +14,14 @@ Writing a backend
 -----------------
 A backend class is constructed as ``Backend(vehicle, road, **options)`` with
 
-``vehicle`` : :class:`quarter_car_sim.vehicle.VehicleParameters`
+``vehicle`` : :class:`suspension_core.vehicle.VehicleParameters`
 ``road`` : a :class:`RoadProfile` (see :mod:`quarter_car_sim.roads`)
 ``options`` : keyword options; every backend accepts ``sample_time_s`` (default
     :data:`DEFAULT_SAMPLE_TIME_S`) and ``tables`` (``None`` for the linear spring and
     damper, or an object with ``spring_force_n(deflection_m)`` and
     ``damper_force_n(rate_m_s)``, as returned by
-    ``quarter_car_sim.tables.load_suspension_tables``) and ``payload`` (``None``, or a
-    :class:`quarter_car_sim.payload.Payload` whose ``force_n(t, g)`` acts on the chassis:
+    ``suspension_core.tables.load_suspension_tables``) and ``payload`` (``None``, or a
+    :class:`suspension_core.payload.Payload` whose ``force_n(t, g)`` acts on the chassis:
     included in ``sprung_accel_m_s2``, heights still from the unloaded equilibrium),
     and rejects unknown options with a :class:`TypeError` or :class:`ValueError`.
 
@@ -34,7 +34,7 @@ import importlib
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
-from quarter_car_sim.vehicle import VehicleParameters
+from suspension_core.vehicle import VehicleParameters
 
 #: Publishing period of every backend [s]; backends may substep internally.
 DEFAULT_SAMPLE_TIME_S = 1e-3

@@ -15,11 +15,14 @@ from __future__ import annotations
 import csv
 import math
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from quarter_car_sim.vehicle import ConfigError, resolve_path
+from suspension_core.errors import ConfigError
+from suspension_core.fields import REQUIRED, MappingFields
+from suspension_core.paths import resolve_path
+from suspension_core.profiles import half_cosine_ramp
 
 #: ISO 8608 reference spatial frequency n0 [cycles/m].
 ISO8608_N0_CYCLES_M = 0.1
@@ -31,7 +34,6 @@ ISO8608_GD_N0_M3: dict[str, float] = {
     "E": 4096e-6, "F": 16384e-6, "G": 65536e-6, "H": 262144e-6,
 }
 
-_REQUIRED = object()
 
 
 class Road:
@@ -159,21 +161,6 @@ class PotholeRoad(Road):
         else:
             frac = 1.0
         return -self.depth_m * frac
-
-
-def half_cosine_ramp(time_s: float, start_time_s: float, ramp_time_s: float) -> float:
-    """Smooth 0 -> 1 window ``(1 - cos(pi tau / ramp_time_s)) / 2`` from ``start_time_s`` over ``ramp_time_s``.
-
-    0 up to and at ``start_time_s``, 1 from ``start_time_s + ramp_time_s`` on (at once
-    after ``start_time_s`` when ``ramp_time_s`` <= 0). It fades roads in (so a run
-    starts at rest) and ramps a payload in (:mod:`quarter_car_sim.payload`).
-    """
-    tau = time_s - start_time_s
-    if tau <= 0.0:
-        return 0.0
-    if ramp_time_s <= 0.0 or tau >= ramp_time_s:
-        return 1.0
-    return 0.5 * (1.0 - math.cos(math.pi * tau / ramp_time_s))
 
 
 class SineRoad(Road):
@@ -458,72 +445,6 @@ def _read_profile_csv(path: Path) -> tuple[np.ndarray, np.ndarray, str]:
 # --- Building roads from the scenario's ``road:`` block ----------------------------------
 
 
-class MappingFields:
-    """Typed access to a mapping's fields with errors naming file and field."""
-
-    def __init__(self, data: Any, source: str | Path, prefix: str) -> None:
-        if not isinstance(data, Mapping):
-            raise ConfigError(source, prefix, f"expected a mapping, got {type(data).__name__}")
-        self.data, self.source, self.prefix = data, source, prefix
-        self.used: set[str] = set()
-
-    def _get(self, name: str, default: Any) -> Any:
-        self.used.add(name)
-        if name in self.data and self.data[name] is not None:
-            return self.data[name]
-        if default is _REQUIRED:
-            raise ConfigError(self.source, f"{self.prefix}.{name}", "required field is missing")
-        return default
-
-    def number(self, name: str, default: Any = _REQUIRED, *, minimum: float | None = None,
-               positive: bool = False, maximum: float | None = None) -> float:
-        value = self._get(name, default)
-        field = f"{self.prefix}.{name}"
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise ConfigError(self.source, field, f"expected a finite number, got {value!r}")
-        value = float(value)
-        if positive and value <= 0.0:
-            raise ConfigError(self.source, field, f"must be > 0, got {value}")
-        if minimum is not None and value < minimum:
-            raise ConfigError(self.source, field, f"must be >= {minimum}, got {value}")
-        if maximum is not None and value > maximum:
-            raise ConfigError(self.source, field, f"must be <= {maximum}, got {value}")
-        return value
-
-    def integer(self, name: str, default: Any = _REQUIRED, *, minimum: int | None = None) -> int:
-        value = self._get(name, default)
-        field = f"{self.prefix}.{name}"
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(self.source, field, f"expected an integer, got {value!r}")
-        if minimum is not None and value < minimum:
-            raise ConfigError(self.source, field, f"must be >= {minimum}, got {value}")
-        return value
-
-    def choice(self, name: str, choices: tuple[str, ...], default: Any = _REQUIRED) -> str:
-        value = self._get(name, default)
-        if not isinstance(value, str) or value not in choices:
-            raise ConfigError(self.source, f"{self.prefix}.{name}", f"expected one of {', '.join(choices)}, got {value!r}")
-        return value
-
-    def string(self, name: str, default: Any = _REQUIRED) -> str:
-        value = self._get(name, default)
-        if not isinstance(value, str) or not value:
-            raise ConfigError(self.source, f"{self.prefix}.{name}", f"expected a non-empty string, got {value!r}")
-        return value
-
-    def nonempty_list(self, name: str, default: Any = _REQUIRED) -> list[Any]:
-        value = self._get(name, default)
-        if not isinstance(value, list) or not value:
-            raise ConfigError(self.source, f"{self.prefix}.{name}", f"expected a non-empty list, got {value!r}")
-        return value
-
-    def finish(self) -> None:
-        unknown = sorted(set(self.data) - self.used)
-        if unknown:
-            raise ConfigError(self.source, f"{self.prefix}.{unknown[0]}",
-                              f"unknown field (known: {', '.join(sorted(self.used))})")
-
-
 def _flat(f: MappingFields, base_dirs: list[Path]) -> Road:
     return FlatRoad(height_m=f.number("height_m", 0.0))
 
@@ -565,7 +486,7 @@ def _chirp(f: MappingFields, base_dirs: list[Path]) -> Road:
 
 
 def _iso8608(f: MappingFields, base_dirs: list[Path]) -> Road:
-    road_class = f.choice("road_class", tuple(ISO8608_GD_N0_M3), _REQUIRED)
+    road_class = f.choice("road_class", tuple(ISO8608_GD_N0_M3), REQUIRED)
     n_min = f.number("n_min_cycles_m", 0.011, positive=True)
     n_max = f.number("n_max_cycles_m", 2.83, positive=True)
     spacing = f.number("spacing_m", 0.01, positive=True)

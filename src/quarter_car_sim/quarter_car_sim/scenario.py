@@ -10,7 +10,7 @@ Format::
         type: step                  # flat | step | bump | pothole | sine | chirp | iso8608 | csv | sum
         time_s: 5.0                 # fields of the road type (quarter_car_sim.roads)
         height_m: -0.04
-      payload:                      # optional: weight put on the chassis (quarter_car_sim.payload)
+      payload:                      # optional: weight put on the chassis (suspension_core.payload)
         mass_kg: 100.0
         start_time_s: 1.0
         ramp_time_s: 2.0            # half-cosine ramp; 0: ideal step
@@ -24,9 +24,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
 
-from quarter_car_sim.payload import Payload, payload_from_mapping
-from quarter_car_sim.roads import Road, MappingFields, road_from_mapping
-from quarter_car_sim.vehicle import ConfigError, load_yaml_file
+from suspension_core.payload import Payload, payload_from_mapping
+from quarter_car_sim.roads import Road, road_from_mapping
+from suspension_core.fields import MappingFields
+from suspension_core.errors import ConfigError
+from suspension_core.yaml_io import load_yaml_file
 
 
 @dataclass(frozen=True)

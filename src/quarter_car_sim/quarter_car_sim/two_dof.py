@@ -9,11 +9,11 @@ tire instead). Hard end stops (a stiff, damped, one-sided spring) act beyond the
 bounds. By default the plant is the
 *active* car (the actuator replaces the damper: the controller's force includes any
 damping); ``passive_damper=True`` adds the damper ``F_c`` in parallel. A ``payload``
-(:class:`quarter_car_sim.payload.Payload`) adds its weight as a force on the sprung mass.
+(:class:`suspension_core.payload.Payload`) adds its weight as a force on the sprung mass.
 
 ``F_k`` and ``F_c`` are linear (``k``, ``c`` of the vehicle) or nonlinear tables
 (``tables`` with ``spring_force_n(deflection_m)`` and ``damper_force_n(rate_m_s)``,
-see ``quarter_car_sim.tables``), taken relative to the static position (the static
+see ``suspension_core.tables``), taken relative to the static position (the static
 preload carries the sprung weight).
 
 Integration: classical RK4 with ``substeps`` per 1 ms sample (default 4, 0.25 ms),
@@ -28,9 +28,9 @@ import math
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
-from quarter_car_sim.payload import Payload
+from suspension_core.payload import Payload
 from quarter_car_sim.plant import DEFAULT_SAMPLE_TIME_S, PlantState, RoadProfile
-from quarter_car_sim.vehicle import VehicleParameters
+from suspension_core.vehicle import VehicleParameters
 
 
 class ScalarCurve:
@@ -101,7 +101,7 @@ class TwoDofBackend:
         if not end_stop_stiffness_n_m > 0.0 or not end_stop_damping_n_s_m >= 0.0:
             raise ValueError("end_stop_stiffness_n_m must be > 0 and end_stop_damping_n_s_m >= 0")
         if isinstance(tables, (str, Path)):
-            from quarter_car_sim.tables import load_suspension_tables  # only when tables are asked for
+            from suspension_core.tables import load_suspension_tables# only when tables are asked for
 
             tables = load_suspension_tables(tables)
         self.vehicle = vehicle

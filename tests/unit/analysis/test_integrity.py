@@ -11,7 +11,7 @@ from typing import Iterable, Sequence
 import numpy as np
 import pytest
 
-from quarter_car_sim.cli import EXIT_FAILURE, EXIT_OK
+from suspension_core.cli import EXIT_FAILURE, EXIT_OK
 from suspension_control.analysis import analyze_bags, check_bag, load_run
 from suspension_control.analysis.integrity import MAX_STREAMS, SHOWN_RANGES
 from suspension_control.analysis.synthetic import simulate_step, write_synthetic_bag

@@ -7,7 +7,7 @@ from typing import Callable
 import pytest
 import yaml
 
-from quarter_car_sim.vehicle import VehicleParameters
+from suspension_core.vehicle import VehicleParameters
 from suspension_control.design.weights import UnitConvention, WeightParameters
 
 

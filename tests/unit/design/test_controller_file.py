@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 import yaml
 
-from suspension_control.design.controller_file import (ControllerFileError, StateSpaceMatrices,
-                                                       dump_vertex_controllers, load_vertex_controllers,
-                                                       save_vertex_controllers)
+from suspension_core.controller_file import (ControllerFileError, dump_vertex_controllers, load_vertex_controllers,
+                                             save_vertex_controllers)
+from suspension_core.state_space import StateSpace
 
 SHIPPED = Path(__file__).resolve().parents[3] / "config" / "controllers"
 
@@ -105,9 +105,9 @@ def test_unstable_vertex_is_rejected(lpv, tmp_path: Path) -> None:
     direct = lpv.vertices[0].continuous.D.copy()
     direct[0, column] = 5e6
     bad = replace(lpv.vertices[0], continuous=replace(lpv.vertices[0].continuous, D=direct))
-    from suspension_control.design.discretize import discretize
-    bad = replace(bad, discrete=StateSpaceMatrices.from_state_space(
-        discretize(bad.continuous.as_state_space(), lpv.sample_time_s, lpv.discretization)))
+    from suspension_core.discretize import discretize
+    bad = replace(bad, discrete=StateSpace.from_system(
+        discretize(bad.continuous, lpv.sample_time_s, lpv.discretization)))
     broken = replace(lpv, vertices=(bad, lpv.vertices[1]))
     target = tmp_path / "k.yaml"
     target.write_text("previous content")
@@ -142,7 +142,7 @@ BOTH = ("deflection_m", "sprung_accel_m_s2")
 
 def deflection_controllers():
     """Two vertices over rho1: u_hinf = -(k_i + g_i / (s / w + 1)) z_def, one state (a stiffer car)."""
-    from suspension_control.design.models import StateSpace
+    from suspension_core.state_space import StateSpace
     w = 2 * np.pi * 5.0
     return [StateSpace(np.array([[-w]]), np.array([[w]]), np.array([[-g]]), np.array([[-k]]))
             for k, g in ((500.0, 5000.0), (1000.0, 1250.0))]
@@ -180,7 +180,7 @@ def test_two_input_round_trip_is_exact(two_input, tmp_path: Path) -> None:
 def test_design_hash_includes_the_inputs() -> None:
     import hashlib
     import json
-    from suspension_control.design.controller_file import design_hash
+    from suspension_core.controller_file import design_hash
     metadata = {"vehicle": {"sprung_mass_kg": 315.0}, "weights": {"u_gain": 0.05}, "unit_convention": "not hashed"}
     args = (metadata, 1e-3, "tustin", 1500.0)
     # The deflection alone hashes as version 1 did (no inputs entry), so a version-1 file keeps

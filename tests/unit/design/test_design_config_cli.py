@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from quarter_car_sim.vehicle import ConfigError
+from suspension_core.errors import ConfigError
 from suspension_control.cli.criterion import main as criterion_main
 from suspension_control.design.design_config import load_design
 
@@ -62,7 +62,7 @@ def test_criterion_executable_writes_csv_figures_and_optima(tmp_path: Path, caps
     assert optima["units"] == "m:kN" and not optima["failed_points"]
     # Over this coarse grid the comfort optimum still beats passive on the low-frequency comfort term.
     assert optima["lti_comfort"]["terms_over_passive"]["I_zs_0_5"] < 1.0
-    from suspension_control.design.skyhook import load_skyhook_parameters
+    from suspension_core.skyhook import load_skyhook_parameters
     alpha, c_sky = load_skyhook_parameters(out / "skyhook.yaml")
     assert 0.0 <= alpha <= 1.0 and c_sky > 0
     assert "lti_roadholding" in capsys.readouterr().out

@@ -9,8 +9,8 @@ import pytest
 from suspension_control.design.hinf_norm import hinf_norm
 from suspension_control.design.lmi import (IllPosedProblemError, check_well_posed, closed_loop,
                                            synthesize_lti, synthesize_polytopic)
-from suspension_control.design.models import StateSpace
-from suspension_control.design.polytope import polytope_weights
+from suspension_core.state_space import StateSpace
+from suspension_core.polytope import polytope_weights
 from suspension_control.design.weights import UnitConvention, WeightParameters, generalized_plant
 
 

@@ -5,11 +5,12 @@ import numpy as np
 import pytest
 
 from quarter_car_sim.two_dof import TwoDofBackend
-from suspension_control.design.controller_file import load_vertex_controllers
+from suspension_core.controller_file import load_vertex_controllers
 from suspension_control.design.discretization_check import compare
-from suspension_control.design.discretize import discretize, sampled_loop
-from suspension_control.design.models import (StateSpace, controller_loop, feedback_loop, measured_rows,
-                                              quarter_car, static_gain_controller)
+from suspension_core.discretize import discretize, sampled_loop
+from suspension_core.linear_models import (controller_loop, feedback_loop, measured_rows, quarter_car,
+                                           static_gain_controller)
+from suspension_core.state_space import StateSpace
 
 BOTH = ("deflection_m", "sprung_accel_m_s2")
 T = 1e-3

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from suspension_control.design.polytope import polytope_weights, vertex_coordinates
+from suspension_core.polytope import polytope_weights, vertex_coordinates
 
 
 def test_one_parameter_matches_method_formula() -> None:

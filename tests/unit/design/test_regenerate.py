@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from suspension_control.cli.synthesize import main as synthesize_main
-from suspension_control.design.controller_file import load_vertex_controllers
+from suspension_core.controller_file import load_vertex_controllers
 from suspension_control.design.criterion import controller_terms
 from suspension_control.design.hinf_norm import frequency_response
 
@@ -27,11 +27,11 @@ def test_shipped_file_is_regenerated(tmp_path: Path, name: str, capsys) -> None:
     w = 2 * np.pi * np.logspace(-1, 2, 200)
     for a, b in zip(shipped.vertices, fresh.vertices):
         # Realizations may differ by a change of state basis: compare input-output behaviour.
-        ga = frequency_response(a.continuous.as_state_space(), w)
-        gb = frequency_response(b.continuous.as_state_space(), w)
+        ga = frequency_response(a.continuous, w)
+        gb = frequency_response(b.continuous, w)
         assert np.max(np.abs(ga - gb)) <= 1e-2 * np.max(np.abs(ga))
-        ta = controller_terms(vehicle, a.continuous.as_state_space(), shipped.c0_n_s_per_m, shipped.inputs)
-        tb = controller_terms(vehicle, b.continuous.as_state_space(), fresh.c0_n_s_per_m, fresh.inputs)
+        ta = controller_terms(vehicle, a.continuous, shipped.c0_n_s_per_m, shipped.inputs)
+        tb = controller_terms(vehicle, b.continuous, fresh.c0_n_s_per_m, fresh.inputs)
         assert tb == pytest.approx(ta, rel=1e-3)
 
 

@@ -6,16 +6,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from quarter_car_sim.vehicle import ConfigError
+from suspension_core.errors import ConfigError
 from suspension_control.cli.synthesize import main as synthesize_main
-from suspension_control.design.controller_file import load_vertex_controllers
+from suspension_core.controller_file import load_vertex_controllers
 from suspension_control.design.criterion import V_COMFORT, V_ROADHOLDING, controller_terms, passive_terms
 from suspension_control.design.design_config import load_design
 from suspension_control.design.hinf_norm import frequency_response
 from suspension_control.design.interpolated import (blend, common_lyapunov_margin, output_blend_vertices,
                                                     require_stable_ends)
 from suspension_control.design.lmi import SynthesisError, closed_loop, synthesize_lti, synthesize_polytopic
-from suspension_control.design.models import StateSpace, controller_loop
+from suspension_core.linear_models import controller_loop
+from suspension_core.state_space import StateSpace
 from suspension_control.design.static_load import (MIN_STATIC_STIFFNESS_FRACTION, payload_response_m,
                                                    static_stiffness_n_m)
 from suspension_control.design.weights import SensorModel, generalized_plant, implemented_controller
@@ -62,7 +63,7 @@ def test_every_shipped_controller_carries_a_payload(name: str) -> None:
     vehicle = controllers.vehicle()
     assert controllers.inputs == ("deflection_m", "sprung_accel_m_s2")
     for vertex in controllers.vertices:
-        stiffness = static_stiffness_n_m(vehicle, vertex.continuous.as_state_space(), controllers.c0_n_s_per_m,
+        stiffness = static_stiffness_n_m(vehicle, vertex.continuous, controllers.c0_n_s_per_m,
                                          controllers.inputs)
         assert stiffness >= MIN_STATIC_STIFFNESS_FRACTION * vehicle.spring_stiffness_n_m
 
@@ -105,10 +106,10 @@ def test_interpolated_lpv_ends_are_the_lti_designs_and_are_verified() -> None:
         lti = synthesize_lti(generalized_plant(vehicle, spec.weights, rho1, rho2, c0, spec.sensors),
                              gamma_relaxation=spec.gamma_relaxation).controllers[0]
         # Frozen at an end, the blend is that end's LTI design (input-output).
-        g_lpv = frequency_response(shipped.blended([theta], form="continuous").as_state_space(), omega)
+        g_lpv = frequency_response(shipped.blended([theta], form="continuous"), omega)
         g_lti = frequency_response(implemented_controller(lti, spec.sensors), omega)
         np.testing.assert_allclose(g_lpv, g_lti, rtol=1e-6, atol=1e-9 * np.abs(g_lti).max())
-    comfort_end = controller_terms(vehicle, shipped.vertices[1].continuous.as_state_space(), c0, shipped.inputs)
+    comfort_end = controller_terms(vehicle, shipped.vertices[1].continuous, c0, shipped.inputs)
     assert np.all(comfort_end[:2] < passive[:2])  # beats passive on both comfort terms
 
 
@@ -154,7 +155,7 @@ def test_criterion_weightings_pick_different_ends() -> None:
     comfort = load_vertex_controllers(REPO / "config" / "controllers" / "lti_comfort.yaml")
     holding = load_vertex_controllers(REPO / "config" / "controllers" / "lti_roadholding.yaml")
     vehicle = comfort.vehicle()
-    terms = {name: controller_terms(vehicle, f.vertices[0].continuous.as_state_space(), f.c0_n_s_per_m, f.inputs)
+    terms = {name: controller_terms(vehicle, f.vertices[0].continuous, f.c0_n_s_per_m, f.inputs)
              for name, f in (("comfort", comfort), ("holding", holding))}
     j = {name: {w: float(np.dot(t, v)) for w, v in (("c", V_COMFORT), ("r", V_ROADHOLDING))}
          for name, t in ((n, t / passive_terms(vehicle)) for n, t in terms.items())}

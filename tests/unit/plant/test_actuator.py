@@ -6,7 +6,7 @@ import math
 import pytest
 
 from quarter_car_sim.actuator import Actuator, ActuatorLimits
-from quarter_car_sim.vehicle import ConfigError
+from suspension_core.errors import ConfigError
 
 
 def test_force_is_clipped_to_the_bound_and_counted():

@@ -13,9 +13,10 @@ pytest.importorskip("mujoco")
 from quarter_car_sim.models.mujoco_backend import (  # noqa: E402
     LinkageTable, MujocoBackend, load_mujoco_geometry, solve_linkage)
 from quarter_car_sim.plant import PlantBackend, make_backend  # noqa: E402
-from quarter_car_sim.roads import StepRoad  # noqa: E402
-from quarter_car_sim.tables import load_suspension_tables  # noqa: E402
-from quarter_car_sim.vehicle import ConfigError, VehicleParameters  # noqa: E402
+from quarter_car_sim.roads import StepRoad# noqa: E402
+from suspension_core.tables import load_suspension_tables# noqa: E402
+from suspension_core.errors import ConfigError# noqa: E402
+from suspension_core.vehicle import VehicleParameters
 
 REPO = Path(__file__).resolve().parents[3]
 GEOMETRY = REPO / "config" / "plant" / "mujoco_geometry.yaml"

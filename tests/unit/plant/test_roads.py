@@ -9,11 +9,12 @@ import pytest
 from scipy import signal
 
 from quarter_car_sim.plant import RoadProfile
-from quarter_car_sim.roads import (ISO8608_GD_N0_M3, BumpRoad, ChirpRoad, CsvRoad, FlatRoad, Iso8608Road, PotholeRoad,
-                                   SineRoad, StepRoad, SumRoad, half_cosine_ramp, iso8608_gd_n0_m3, iso8608_profile_m,
+from quarter_car_sim.roads import (ISO8608_GD_N0_M3, BumpRoad, ChirpRoad, CsvRoad, FlatRoad, Iso8608Road,
+                                   PotholeRoad, SineRoad, StepRoad, SumRoad, iso8608_gd_n0_m3, iso8608_profile_m,
                                    road_from_mapping)
+from suspension_core.profiles import half_cosine_ramp
 from quarter_car_sim.scenario import load_scenario
-from quarter_car_sim.vehicle import ConfigError
+from suspension_core.errors import ConfigError
 
 REPO = Path(__file__).resolve().parents[3]
 
@@ -232,7 +233,7 @@ def test_csv_path_resolved_next_to_the_scenario(tmp_path):
 
 
 def test_resolve_path_tries_base_dirs_cwd_then_suspension_root(tmp_path, monkeypatch):
-    from quarter_car_sim.vehicle import resolve_path
+    from suspension_core.paths import resolve_path
 
     root = tmp_path / "repo"
     (root / "config").mkdir(parents=True)

@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 import yaml
 
-from quarter_car_sim.tables import load_suspension_tables, scalar_curve
-from quarter_car_sim.vehicle import ConfigError, VehicleParameters
+from suspension_core.tables import load_suspension_tables, scalar_curve
+from suspension_core.errors import ConfigError
+from suspension_core.vehicle import VehicleParameters
 
 SHIPPED = Path(__file__).resolve().parents[3] / "config" / "plant" / "suspension_tables.yaml"
 

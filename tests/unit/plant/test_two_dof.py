@@ -7,7 +7,7 @@ from scipy import signal
 
 from quarter_car_sim.plant import PlantBackend, make_backend
 from quarter_car_sim.roads import StepRoad
-from quarter_car_sim.vehicle import VehicleParameters
+from suspension_core.vehicle import VehicleParameters
 
 CAR = VehicleParameters()
 WIDE = VehicleParameters(deflection_min_m=-1.0, deflection_max_m=1.0)   # end stops out of reach
@@ -129,7 +129,7 @@ def test_end_stops_hold_the_travel_bounds():
 
 
 def test_tables_small_signal_matches_linear_and_large_signal_stiffens():
-    tables = pytest.importorskip("quarter_car_sim.tables")
+    tables = pytest.importorskip("suspension_core.tables")
     from pathlib import Path
 
     path = Path(__file__).resolve().parents[3] / "config" / "plant" / "suspension_tables.yaml"
@@ -157,7 +157,7 @@ def test_bad_options_are_refused():
 
 
 def test_fast_scalar_curve_equals_the_tables_interpolation():
-    tables = pytest.importorskip("quarter_car_sim.tables")
+    tables = pytest.importorskip("suspension_core.tables")
     from pathlib import Path
 
     from quarter_car_sim.two_dof import ScalarCurve

@@ -8,8 +8,8 @@ from typing import Callable, Sequence
 import numpy as np
 import pytest
 
-from suspension_control.design.controller_file import VertexControllerSet
-from suspension_control.design.models import StateSpace
+from suspension_core.controller_file import VertexControllerSet
+from suspension_core.state_space import StateSpace
 
 
 def lowpass_controller(gain_n_m: float, corner_hz: float, direct_n_m: float, order: int) -> StateSpace:

@@ -5,7 +5,7 @@ import pytest
 from suspension_control.runtime.blended_controller import BlendedController, conditioning_check
 from suspension_control.runtime.scheduling import DeflectionScheduler, ScheduleSettings
 from suspension_control.runtime.strategies import HinfStrategy
-from suspension_control.design.polytope import polytope_weights
+from suspension_core.polytope import polytope_weights
 
 
 def reference_response(matrices, inputs):
@@ -163,7 +163,7 @@ def saturated_mismatch(vertex_set, mode: str, limit_n: float, samples: int = 400
 def test_observer_anti_windup_on_the_shipped_lpv_controllers_keeps_the_state_consistent() -> None:
     """The observer form on the design's own LPV file: auto's choice, and the steady-state mismatch it leaves."""
     from pathlib import Path
-    from suspension_control.design.controller_file import load_vertex_controllers
+    from suspension_core.controller_file import load_vertex_controllers
     from suspension_control.runtime.blended_controller import choose_anti_windup, observer_gains
     vertex_set = load_vertex_controllers(Path(__file__).resolve().parents[3] / "config/controllers/lpv.yaml")
     hanus_reason = conditioning_check(vertex_set)
@@ -208,7 +208,7 @@ def test_observer_anti_windup_on_the_shipped_lpv_controllers_keeps_the_state_con
 def test_shipped_lpv_blend_at_a_vertex_equals_that_vertex_controller(vertex: int) -> None:
     """The design's own LPV file: alpha of a vertex reproduces that vertex's discrete controller."""
     from pathlib import Path
-    from suspension_control.design.controller_file import load_vertex_controllers
+    from suspension_core.controller_file import load_vertex_controllers
     vertex_set = load_vertex_controllers(Path(__file__).resolve().parents[3] / "config/controllers/lpv.yaml")
     alpha = polytope_weights(np.array([vertex_set.bounds[0, vertex]]), vertex_set.bounds)
     controller = BlendedController(vertex_set, "none")
@@ -275,12 +275,12 @@ def test_two_input_blend_equals_the_matrix_formula_on_random_data(vertex_set_fac
 def test_strategy_passes_the_measurements_in_the_file_input_order(vertex_set_factory, order) -> None:
     """compute(z_def, z_def', z_s'') hands the controller y in its file's order, whatever that order."""
     from dataclasses import replace
-    from suspension_control.design.controller_file import StateSpaceMatrices
+    from suspension_core.state_space import StateSpace
     base = vertex_set_factory([20000.0], sky_n_s_per_m=(2000.0,))
     columns = [BOTH.index(name) for name in order]
 
     def permuted(m):
-        return StateSpaceMatrices(m.A, m.B[:, columns], m.C, m.D[:, columns])
+        return StateSpace(m.A, m.B[:, columns], m.C, m.D[:, columns])
     vertex_set = replace(base, inputs=order, vertices=tuple(
         replace(v, continuous=permuted(v.continuous), discrete=permuted(v.discrete)) for v in base.vertices))
     strategy = HinfStrategy(vertex_set, None, anti_windup="none", divergence_force_n=1e9)
@@ -295,7 +295,7 @@ def test_strategy_passes_the_measurements_in_the_file_input_order(vertex_set_fac
 
 
 def test_every_controller_input_is_measured_by_the_runtime() -> None:
-    from suspension_control.design.models import CONTROLLER_INPUTS
+    from suspension_core.linear_models import CONTROLLER_INPUTS
     assert tuple(CONTROLLER_INPUTS) == HinfStrategy.MEASURED_INPUTS
 
 
@@ -321,12 +321,12 @@ def test_conditioned_update_with_two_inputs_uses_the_deflection_channel(vertex_s
 def test_anti_windup_choice_without_a_deflection_input(vertex_set_factory) -> None:
     """No deflection input: conditioned is refused with the reason, auto falls back to the observer or none."""
     from dataclasses import replace
-    from suspension_control.design.controller_file import StateSpaceMatrices
+    from suspension_core.state_space import StateSpace
     from suspension_control.runtime.blended_controller import choose_anti_windup, observer_gains
     base = vertex_set_factory([300.0], sky_n_s_per_m=(500.0,))
 
     def accel_only(m):
-        return StateSpaceMatrices(m.A, m.B[:, 1:], m.C, m.D[:, 1:])
+        return StateSpace(m.A, m.B[:, 1:], m.C, m.D[:, 1:])
     vertex_set = replace(base, inputs=("sprung_accel_m_s2",), vertices=tuple(
         replace(v, continuous=accel_only(v.continuous), discrete=accel_only(v.discrete)) for v in base.vertices))
     assert "no deflection_m input" in conditioning_check(vertex_set)

@@ -1,4 +1,4 @@
-"""The project's one YAML loader (quarter_car_sim.vehicle.load_yaml_file): bounded, one-line refusals.
+"""The project's one YAML loader (suspension_core.yaml_io.load_yaml_file): bounded, one-line refusals.
 
 It reads every configuration file of the project, the controller's run-time files included.
 """
@@ -9,7 +9,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from quarter_car_sim.vehicle import MAX_YAML_ALIAS_NODES, MAX_YAML_FILE_BYTES, ConfigError, load_yaml_file
+from suspension_core.errors import ConfigError
+from suspension_core.yaml_io import MAX_YAML_ALIAS_NODES, MAX_YAML_FILE_BYTES, load_yaml_file
 
 REPO = Path(__file__).resolve().parents[3]
 

@@ -6,8 +6,8 @@ import pytest
 import yaml
 
 from suspension_control.runtime.configuration import (PARAMETERS, SPECS, BackgroundBuilder, SetupError,
-                                                      build_controller, check_runtime_change, check_value,
-                                                      jump_limit_samples, runtime_envelope)
+                                                      build_controller, jump_limit_samples)
+from suspension_core.parameters import check_runtime_change, check_value, runtime_envelope
 from suspension_control.runtime.strategies import HinfStrategy, LeakyIntegrator, PassiveStrategy, SkyhookStrategy
 
 REPO = Path(__file__).resolve().parents[3]
@@ -72,7 +72,7 @@ def test_corrupt_controller_file_names_file_and_field(tmp_path: Path) -> None:
 
 
 def test_passive_table_reproduces_the_damper_curve() -> None:
-    from quarter_car_sim.tables import load_suspension_tables
+    from suspension_core.tables import load_suspension_tables
     setup = build_controller({"strategy": "passive", "passive_damper": "table"}, base_dir=REPO)
     tables = load_suspension_tables(REPO / "config" / "plant" / "suspension_tables.yaml")
     for rate in (-1.2, -0.3, 0.0, 0.12, 0.8):
@@ -98,7 +98,7 @@ def test_leaky_integrator_recovers_the_velocity_of_an_oscillation() -> None:
 
 
 def test_skyhook_strategy_applies_the_design_law() -> None:
-    from suspension_control.design.skyhook import load_skyhook_parameters, skyhook_force
+    from suspension_core.skyhook import load_skyhook_parameters, skyhook_force
     setup = build_controller({"strategy": "skyhook"}, base_dir=REPO)
     alpha, c_sky = load_skyhook_parameters(REPO / "config" / "controllers" / "skyhook.yaml")
     strategy = setup.strategy
@@ -112,7 +112,7 @@ def test_skyhook_strategy_applies_the_design_law() -> None:
 def test_two_input_file_builds_and_bad_inputs_are_refused(tmp_path: Path, acceleration_feedback,
                                                           write_controller_file) -> None:
     """A [z_def, z_s''] file: the strategy takes both (logged); an unknown input refuses, naming file and field."""
-    from suspension_control.design.models import static_gain_controller
+    from suspension_core.linear_models import static_gain_controller
     law = acceleration_feedback(static_gain_controller([[-5000.0]]), 2000.0)
     path = write_controller_file(tmp_path / "two.yaml", law, ("deflection_m", "sprung_accel_m_s2"))
     setup = build_controller({"strategy": "lti", "controller_file": str(path)}, base_dir=REPO)
@@ -208,7 +208,7 @@ def test_hostile_controller_files_are_refused_at_once(tmp_path: Path, alias_bomb
     """What a run-time controller_file may point at: refused naming the file, before any work."""
     import os
     import tracemalloc
-    from quarter_car_sim.vehicle import MAX_YAML_FILE_BYTES
+    from suspension_core.yaml_io import MAX_YAML_FILE_BYTES
     if kind == "alias_bomb":
         path = alias_bomb
     elif kind == "dev_zero":

@@ -20,7 +20,7 @@ from quarter_car_sim.models.mujoco_backend import MujocoBackend, small_signal_mo
 from quarter_car_sim.plant import PlantBackend
 from quarter_car_sim.roads import StepRoad
 from quarter_car_sim.two_dof import TwoDofBackend
-from quarter_car_sim.vehicle import VehicleParameters, load_vehicle
+from suspension_core.vehicle import VehicleParameters, load_vehicle
 
 #: Columns of :func:`run_samples`.
 COLUMNS = ("sprung_height_m", "unsprung_height_m", "deflection_m", "sprung_accel_m_s2", "tire_force_n",

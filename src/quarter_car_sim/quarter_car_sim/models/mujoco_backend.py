@@ -16,7 +16,7 @@ Closer to a real car than the 2-DOF model (docs/plant-model.md):
   ``F_y = -(C_alpha / V) v_slip`` as MuJoCo's viscous friction, saturated at ``mu F_z``);
 - the road as a mocap body that follows ``z_r(t)``; end stops at the travel bounds
   (joint limits on the lower arm, after the tables' bump stops);
-- an optional payload (:class:`quarter_car_sim.payload.Payload`): its weight as a vertical
+- an optional payload (:class:`suspension_core.payload.Payload`): its weight as a vertical
   force on the chassis body (``xfrc_applied``), set with the road before every MuJoCo step.
 
 Referring the strut to the wheel
@@ -51,10 +51,12 @@ from typing import Any, Mapping
 import mujoco
 import numpy as np
 
-from quarter_car_sim.payload import Payload
+from suspension_core.payload import Payload
 from quarter_car_sim.plant import DEFAULT_SAMPLE_TIME_S, PlantState, RoadProfile
-from quarter_car_sim.tables import SuspensionTables, load_suspension_tables, scalar_curve
-from quarter_car_sim.vehicle import ConfigError, VehicleParameters, load_yaml_file
+from suspension_core.tables import SuspensionTables, load_suspension_tables, scalar_curve
+from suspension_core.errors import ConfigError
+from suspension_core.vehicle import VehicleParameters
+from suspension_core.yaml_io import load_yaml_file
 
 _TOP_KEY = "mujoco_quarter_car"
 _TEMPLATE = Path(__file__).resolve().with_name("quarter_car.xml")
@@ -68,8 +70,9 @@ _TABLE_POINTS = 6001
 
 def default_geometry_file() -> Path:
     """``config/plant/mujoco_geometry.yaml``: from the current folder or ``$SUSPENSION_ROOT``
-    (:func:`quarter_car_sim.vehicle.resolve_path`), else from the source tree of this module."""
-    from quarter_car_sim.vehicle import ConfigError, resolve_path
+    (:func:`suspension_core.paths.resolve_path`), else from the source tree of this module."""
+    from suspension_core.errors import ConfigError
+    from suspension_core.paths import resolve_path
 
     relative = Path("config") / "plant" / "mujoco_geometry.yaml"
     try:
@@ -469,7 +472,7 @@ class MujocoBackend:
         Sample period [s]; it is split into MuJoCo steps of the geometry's ``timestep_s``
         (rounded to a whole number of steps).
     tables : object, str, Path or None
-        Nonlinear spring/damper tables (see :mod:`quarter_car_sim.tables`) or a table file;
+        Nonlinear spring/damper tables (see :mod:`suspension_core.tables`) or a table file;
         None: the linear ``k`` and ``c``.
     passive_damper : bool
         Add the damper ``F_c`` in parallel with the actuator (the passive car); by default

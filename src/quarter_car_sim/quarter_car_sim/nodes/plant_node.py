@@ -22,7 +22,7 @@ topics ends the run (another graph on this ROS domain). Commands are taken from 
 subscription with a wait set of our own (the fastest way measured, see docs/plant.md);
 parameter services are served between steps. The run ends at the scenario's duration:
 one summary line, exit code 0 (1 when the run failed, 2 for bad parameters: the
-contract of :mod:`quarter_car_sim.cli`).
+contract of :mod:`suspension_core.cli`).
 """
 from __future__ import annotations
 
@@ -42,12 +42,14 @@ from rclpy.signals import SignalHandlerGuardCondition
 from rosgraph_msgs.msg import Clock
 
 from quarter_car_sim.actuator import Actuator, ActuatorLimits
-from quarter_car_sim.cli import EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, init_ros, print_error, \
-    refuse_unknown_parameters
-from quarter_car_sim.nodes.qos import PROGRESS_QOS, SAMPLE_QOS
+from suspension_core.cli import EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, print_error
+from suspension_ros.node_runner import init_ros, refuse_unknown_parameters
+from suspension_ros.qos import PROGRESS_QOS, SAMPLE_QOS
 from quarter_car_sim.plant import PlantState, make_backend
 from quarter_car_sim.scenario import load_scenario
-from quarter_car_sim.vehicle import ConfigError, load_vehicle, resolve_path
+from suspension_core.errors import ConfigError
+from suspension_core.paths import resolve_path
+from suspension_core.vehicle import load_vehicle
 from suspension_msgs.msg import ForceCommand, PlantMeasurement, RecorderProgress
 
 CLOCK_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=1)
@@ -179,7 +181,7 @@ class PlantNode(Node):
         self.scenario = load_scenario(_path_parameter(p, "scenario_file"))
         options: dict[str, object] = {"payload": self.scenario.payload}   # None: no payload
         if p["tables"]:
-            from quarter_car_sim.tables import load_suspension_tables
+            from suspension_core.tables import load_suspension_tables
 
             tables = load_suspension_tables(_path_parameter(p, "tables"))
             tables.check_matches_vehicle(self.vehicle)
@@ -617,7 +619,7 @@ class PlantNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    """Run the plant to the end of its scenario; the exit codes of :mod:`quarter_car_sim.cli`."""
+    """Run the plant to the end of its scenario; the exit codes of :mod:`suspension_core.cli`."""
     try:
         init_ros(args)
     except UsageError as exc:

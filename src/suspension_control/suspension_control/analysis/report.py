@@ -15,7 +15,7 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Sequence
 
-from quarter_car_sim.cli import write_text_atomically
+from suspension_core.cli import write_text_atomically
 
 from .figures import psd_figure, time_series_figures
 from .integrity import RunIntegrity, check_integrity

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 from scipy.linalg import expm
 
-from quarter_car_sim.vehicle import VehicleParameters
+from suspension_core.vehicle import VehicleParameters
 from suspension_control.recording import BagSummary, BagWriter
 from suspension_control.recording.cdr import MessageEncoder
 

@@ -6,7 +6,7 @@ kpis.csv, kpis.md, integrity.csv and report.md into ``--output`` and prints the 
 integrity tables. ``--window T0:T1`` takes the KPIs over ``T0 <= t <= T1`` seconds only
 (either side may be left out: ``0:9``, ``10:``, ``:5``).
 
-Exit status (src/quarter_car_sim/quarter_car_sim/cli.py): 0 every bag analysed and every
+Exit status (src/suspension_core/suspension_core/cli.py): 0 every bag analysed and every
 run complete; 1 a run is incomplete (one line per run on stderr naming the bag and what
 was lost; ``--allow-incomplete`` makes these warnings and exits 0), some bags could not be
 analysed (the others are), or the report could not be written; 2 bad input, nothing done
@@ -22,7 +22,7 @@ import warnings
 from pathlib import Path
 from typing import Sequence
 
-from quarter_car_sim.cli import (EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, check_input_file, check_output_dir,
+from suspension_core.cli import (EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, check_input_file, check_output_dir,
                                  print_error)
 from suspension_control.analysis import analyze_bags, integrity_table_text, kpi_table_text
 from suspension_control.analysis.kpis import Window, check_window

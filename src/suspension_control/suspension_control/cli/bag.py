@@ -21,7 +21,7 @@ import warnings
 from datetime import datetime, timezone
 from typing import Sequence
 
-from quarter_car_sim.cli import (EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, check_input_file, check_output_file,
+from suspension_core.cli import (EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, check_input_file, check_output_file,
                                  print_error)
 from suspension_control.recording import (Bag, BagDamagedWarning, BagReadError, BagWriteError, BagWriteFailed,
                                           describe_write_error, read_bag, recover_bag)
@@ -131,7 +131,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point; exit codes of :mod:`quarter_car_sim.cli`."""
+    """Entry point; exit codes of :mod:`suspension_core.cli`."""
     args = build_parser().parse_args(argv)
     try:
         if args.command == "info":

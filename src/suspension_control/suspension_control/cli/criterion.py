@@ -9,7 +9,7 @@ several rho). Example::
     criterion --design config/design/lti_comfort.yaml --points 19 --output /tmp/criterion \\
         --lpv config/controllers/lpv.yaml --skyhook --skyhook-output config/controllers/skyhook.yaml
 
-Exit status (src/quarter_car_sim/quarter_car_sim/cli.py): 0 written; 2 bad input, nothing
+Exit status (src/suspension_core/suspension_core/cli.py): 0 written; 2 bad input, nothing
 done (a design or LPV file missing or invalid, a bad option, an output folder or Skyhook
 file that cannot be written: all found before the grid study); 1 an output could not be
 written (each file is written to a temporary name and renamed: never half a file).
@@ -28,9 +28,9 @@ from typing import Sequence
 import numpy as np
 import yaml
 
-from quarter_car_sim.cli import (EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, check_output_dir, check_output_file,
+from suspension_core.cli import (EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, check_output_dir, check_output_file,
                                  print_error, write_atomically, write_text_atomically)
-from quarter_car_sim.vehicle import ConfigError
+from suspension_core.errors import ConfigError
 
 PROG = "criterion"
 
@@ -99,7 +99,7 @@ def bode_figure(path: Path, loops: dict, f_hz: np.ndarray | None = None) -> None
     import matplotlib.pyplot as plt
 
     from suspension_control.design.hinf_norm import frequency_response
-    from suspension_control.design.models import OUTPUT_NAMES
+    from suspension_core.linear_models import OUTPUT_NAMES
 
     f_hz = np.logspace(-1, np.log10(40.0), 600) if f_hz is None else f_hz
     titles = {"z_s": "z_s / z_r [m/m]", "z_def": "z_def / z_r [m/m]", "z_s_acc": "z_s'' / z_r [(m/s^2)/m]",
@@ -141,7 +141,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(args: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit status (0 ok, 2 bad input, 1 failure)."""
     opts = build_parser().parse_args(args)
-    from suspension_control.design.controller_file import ControllerFileError, load_vertex_controllers
+    from suspension_core.controller_file import ControllerFileError, load_vertex_controllers
     from suspension_control.design.design_config import load_design
 
     try:
@@ -186,8 +186,9 @@ def _study(opts: argparse.Namespace, spec, weights, lpv, out: Path) -> int:
     """The grid studies, figures and files (after every check)."""
     from suspension_control.design.criterion import TERM_NAMES, V_COMFORT, V_ROADHOLDING, grid_study
     from suspension_control.design.lmi import synthesize_lti
-    from suspension_control.design.models import controller_loop, passive_loop
-    from suspension_control.design.skyhook import save_skyhook_parameters, skyhook_loop, skyhook_point
+    from suspension_core.linear_models import controller_loop, passive_loop
+    from suspension_control.design.skyhook import skyhook_loop, skyhook_point
+    from suspension_core.skyhook import save_skyhook_parameters
     from suspension_control.design.study import lti_grid
     from suspension_control.design.weights import generalized_plant, implemented_controller
 
@@ -218,7 +219,7 @@ def _study(opts: argparse.Namespace, spec, weights, lpv, out: Path) -> int:
     if lpv is not None:
         low, high = lpv.bounds[0] if lpv.n_params else (0.0, 0.0)
         for rho in np.linspace(low, high, 3):
-            k = lpv.blended([rho], form="continuous").as_state_space()
+            k = lpv.blended([rho], form="continuous")
             loops[f"LPV frozen {lpv.parameter_names[0] if lpv.n_params else 'rho'}={rho:.2f}"] = controller_loop(vehicle, k, lpv.c0_n_s_per_m, lpv.inputs)
     if opts.skyhook:
         alphas = np.linspace(0.0, 1.0, opts.points)

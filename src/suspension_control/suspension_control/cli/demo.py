@@ -15,7 +15,7 @@ Each demo claims a ROS domain of its own (a lock file per domain: two demos, or 
 and a test session, never share one); ``--domain-id env`` uses the environment's
 ``ROS_DOMAIN_ID`` instead, ``--domain-id N`` that domain. A run that lost a sample, timed
 out, or met a foreign publisher fails the demo (exit 1, the reason on one line); bad input
-exits 2 (the contract of :mod:`quarter_car_sim.cli`).
+exits 2 (the contract of :mod:`suspension_core.cli`).
 """
 from __future__ import annotations
 
@@ -27,8 +27,9 @@ import time
 from pathlib import Path
 from typing import Any
 
-from quarter_car_sim.cli import EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, check_output_dir, print_error
-from quarter_car_sim.vehicle import ConfigError, load_yaml_file
+from suspension_core.cli import EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, check_output_dir, print_error
+from suspension_core.errors import ConfigError
+from suspension_core.yaml_io import load_yaml_file
 from suspension_control.experiment import NodeSpec, RunError, RunSpec, claim_domain_id, run_closed_loop
 
 

@@ -6,7 +6,7 @@ Example::
     synthesize config/design/lti_comfort.yaml --output /tmp/k.yaml
 
 Prints gamma and the criterion terms of each vertex design against the passive car.
-Exit status (src/quarter_car_sim/quarter_car_sim/cli.py): 0 written; 2 bad input, nothing
+Exit status (src/suspension_core/suspension_core/cli.py): 0 written; 2 bad input, nothing
 written (the design file missing, unreadable or invalid, file and field named; an output
 that cannot be written, found before the solve; an ill-posed design); 1 the synthesis
 failed or the file could not be written (nothing written: the file is written to a
@@ -19,7 +19,7 @@ import sys
 from pathlib import Path
 from typing import Sequence
 
-from quarter_car_sim.cli import EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, check_output_file, print_error
+from suspension_core.cli import EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, check_output_file, print_error
 
 PROG = "synthesize"
 
@@ -34,9 +34,9 @@ def build_parser() -> argparse.ArgumentParser:
 def main(args: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit status."""
     opts = build_parser().parse_args(args)
-    from quarter_car_sim.vehicle import ConfigError
+    from suspension_core.errors import ConfigError
 
-    from suspension_control.design.controller_file import ControllerFileError, save_vertex_controllers
+    from suspension_core.controller_file import ControllerFileError, save_vertex_controllers
     from suspension_control.design.criterion import TERM_NAMES, controller_terms, passive_terms
     from suspension_control.design.design_config import load_design, synthesize_design
     from suspension_control.design.lmi import IllPosedProblemError, SynthesisError
@@ -84,7 +84,7 @@ def main(args: Sequence[str] | None = None) -> int:
     print("    " + "  ".join(f"{n:>14s}" for n in ("vertex", *TERM_NAMES)))
     print("    " + "  ".join(f"{s:>14s}" for s in ("passive", *(f"{t:.5g}" for t in passive))))
     for vertex, rho in zip(controllers.vertices, controllers.metadata["vertex_rho"]):
-        terms = controller_terms(spec.vehicle, vertex.continuous.as_state_space(), controllers.c0_n_s_per_m,
+        terms = controller_terms(spec.vehicle, vertex.continuous, controllers.c0_n_s_per_m,
                                  controllers.inputs)
         label = f"rho=({rho[0]:.2f},{rho[1]:.2f})"
         print("    " + "  ".join(f"{s:>14s}" for s in (label, *(f"{t:.5g} ({t / p:.3f})" for t, p in zip(terms, passive)))))
@@ -93,12 +93,12 @@ def main(args: Sequence[str] | None = None) -> int:
         print(f"  interpolated LPV verified: stable frozen at {check['frozen_grid_points']} points (slowest pole "
               f"{check['frozen_max_real_eig']:.3g} 1/s), common Lyapunov matrix (margin "
               f"{check['common_lyapunov_margin']:.3g}): any rate of rho")
-    stiffness = min(static_stiffness_n_m(spec.vehicle, v.continuous.as_state_space(), controllers.c0_n_s_per_m,
+    stiffness = min(static_stiffness_n_m(spec.vehicle, v.continuous, controllers.c0_n_s_per_m,
                                          controllers.inputs) for v in controllers.vertices)
     print(f"  inputs: {', '.join(controllers.inputs)}; static stiffness with the spring: {stiffness:.4g} N/m "
           f"(k = {spec.vehicle.spring_stiffness_n_m:g})")
     passive_sag = payload_response_m(spec.vehicle, None, spec.vehicle.damping_n_s_m)
-    sags = [payload_response_m(spec.vehicle, v.continuous.as_state_space(), controllers.c0_n_s_per_m,
+    sags = [payload_response_m(spec.vehicle, v.continuous, controllers.c0_n_s_per_m,
                                controllers.inputs) for v in controllers.vertices]
     print("  100 kg payload ramped in over 2 s (linear car): peak / final z_def "
           + ", ".join(f"{1e3 * low:.1f} / {1e3 * final:.1f} mm" for low, final in sags)

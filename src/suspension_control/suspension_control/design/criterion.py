@@ -17,10 +17,11 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from quarter_car_sim.vehicle import VehicleParameters
+from suspension_core.vehicle import VehicleParameters
 
 from .hinf_norm import frequency_response
-from .models import OUTPUT_NAMES, StateSpace, controller_loop, passive_loop
+from suspension_core.linear_models import OUTPUT_NAMES, controller_loop, passive_loop
+from suspension_core.state_space import StateSpace
 
 #: The four criterion terms: (name, output of the loop, band [Hz]), in the order of v.
 TERMS: tuple[tuple[str, str, float, float], ...] = (
@@ -44,7 +45,7 @@ def band_integral(loop: StateSpace, output: str, f_low_hz: float, f_high_hz: flo
     Parameters
     ----------
     loop : StateSpace
-        Input z_r, outputs :data:`~suspension_control.design.models.OUTPUT_NAMES`.
+        Input z_r, outputs :data:`~suspension_core.linear_models.OUTPUT_NAMES`.
     output : str
         One of ``z_s``, ``z_def``, ``z_s_acc``, ``z_us``.
     f_low_hz, f_high_hz : float

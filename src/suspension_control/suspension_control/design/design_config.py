@@ -18,14 +18,17 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from quarter_car_sim.vehicle import ConfigError, VehicleParameters, load_vehicle, load_yaml_file
+from suspension_core.errors import ConfigError
+from suspension_core.vehicle import VehicleParameters, load_vehicle
+from suspension_core.yaml_io import load_yaml_file
 
-from .controller_file import (ControllerVertex, StateSpaceMatrices, VertexControllerSet, design_hash)
-from .discretize import METHODS, discretize
+from suspension_core.controller_file import ControllerVertex, VertexControllerSet, design_hash
+from suspension_core.state_space import StateSpace
+from suspension_core.discretize import METHODS, discretize
 from .interpolated import output_blend_vertices, require_stable_ends, verify_interpolated
 from .lmi import LEVELS, SynthesisError, SynthesisResult, synthesize_lti, synthesize_polytopic
-from .models import controller_loop
-from .polytope import polytope_weights, vertex_coordinates
+from suspension_core.linear_models import controller_loop
+from suspension_core.polytope import polytope_weights, vertex_coordinates
 from .static_load import MIN_STATIC_STIFFNESS_FRACTION, static_stiffness_n_m
 from .weights import SensorModel, WeightParameters, generalized_plant, implemented_controller
 
@@ -291,8 +294,8 @@ def synthesize_design(spec: DesignSpec) -> tuple[VertexControllerSet, SynthesisR
     _check_static_load(spec, implemented)
     vertices = tuple(
         ControllerVertex(coordinates=corner.copy(),
-                         continuous=StateSpaceMatrices.from_state_space(k),
-                         discrete=StateSpaceMatrices.from_state_space(
+                         continuous=StateSpace.from_system(k),
+                         discrete=StateSpace.from_system(
                              discretize(k, spec.sample_time_s, spec.discretization)))
         for corner, k in zip(corners, implemented))
     synthesis: dict[str, Any] = {

@@ -12,11 +12,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from .controller_file import VertexControllerSet
+from suspension_core.controller_file import VertexControllerSet
 from .criterion import TERM_NAMES, criterion_terms
-from .discretize import discretize, sampled_loop, spectral_radius
+from suspension_core.discretize import discretize, sampled_loop, spectral_radius
 from .hinf_norm import frequency_response
-from .models import StateSpace, controller_loop, measured_rows, quarter_car
+from suspension_core.linear_models import controller_loop, measured_rows, quarter_car
+from suspension_core.state_space import StateSpace
 
 
 def discrete_frequency_response(loop: StateSpace, sample_time_s: float, f_hz: np.ndarray) -> np.ndarray:
@@ -30,8 +31,8 @@ def compare(controllers: VertexControllerSet, rho_values: np.ndarray, delay_samp
     """Worst-case differences over ``rho_values`` between continuous and discrete loops.
 
     Works for any of the file's ``inputs``: the continuous loop with
-    :func:`~suspension_control.design.models.controller_loop`, the sampled one with
-    :func:`~suspension_control.design.discretize.sampled_loop` on the same measured rows.
+    :func:`~suspension_core.linear_models.controller_loop`, the sampled one with
+    :func:`~suspension_core.discretize.sampled_loop` on the same measured rows.
     """
     vehicle = controllers.vehicle()
     T = controllers.sample_time_s
@@ -45,8 +46,8 @@ def compare(controllers: VertexControllerSet, rho_values: np.ndarray, delay_samp
     worst_scheme = 0.0
     for rho in rho_values:
         point = [rho] if controllers.n_params else []
-        kbd = controllers.blended(point, form="discrete").as_state_space()
-        kdb = discretize(controllers.blended(point, form="continuous").as_state_space(), T, controllers.discretization)
+        kbd = controllers.blended(point, form="discrete")
+        kdb = discretize(controllers.blended(point, form="continuous"), T, controllers.discretization)
         ga, gb = discrete_frequency_response(kbd, T, f), discrete_frequency_response(kdb, T, f)
         # Per input (the inputs have different units), relative to that input's largest gain.
         per_input = np.max(np.abs(ga - gb), axis=(0, 1)) / np.maximum(np.max(np.abs(gb), axis=(0, 1)), 1e-300)
@@ -56,9 +57,9 @@ def compare(controllers: VertexControllerSet, rho_values: np.ndarray, delay_samp
         worst_resp, worst_radius, worst_terms = 0.0, 0.0, np.zeros(4)
         for rho in rho_values:
             point = [rho] if controllers.n_params else []
-            kc = controllers.blended(point, form="continuous").as_state_space()
+            kc = controllers.blended(point, form="continuous")
             if scheme == "blend_discrete":
-                kd = controllers.blended(point, form="discrete").as_state_space()
+                kd = controllers.blended(point, form="discrete")
             else:
                 kd = discretize(kc, T, controllers.discretization)
             loop_c = controller_loop(vehicle, kc, controllers.c0_n_s_per_m, controllers.inputs)
@@ -79,7 +80,7 @@ def compare(controllers: VertexControllerSet, rho_values: np.ndarray, delay_samp
 
 def _discrete_terms(loop_d: StateSpace, T: float) -> np.ndarray:
     from .criterion import FREQUENCY_STEP_HZ, TERMS
-    from .models import OUTPUT_NAMES
+    from suspension_core.linear_models import OUTPUT_NAMES
 
     values = []
     for _, output, lo, hi in TERMS:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .models import StateSpace
+from suspension_core.state_space import StateSpace
 
 
 def frequency_response(system: StateSpace, omega_rad_s: np.ndarray) -> np.ndarray:

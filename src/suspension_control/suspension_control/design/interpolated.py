@@ -32,7 +32,7 @@ import scipy.linalg
 
 from .hinf_norm import hinf_norm
 from .lmi import SynthesisError, closed_loop
-from .models import StateSpace
+from suspension_core.state_space import StateSpace
 from .weights import GeneralizedPlant
 
 #: Frozen-rho verification grid (points over the parameter range, vertices included).

@@ -34,7 +34,7 @@ import cvxpy as cp
 import numpy as np
 
 from .hinf_norm import hinf_norm
-from .models import StateSpace
+from suspension_core.state_space import StateSpace
 from .weights import GeneralizedPlant
 
 #: Verification tolerance on the closed-loop norm against gamma.

@@ -1,45 +1,14 @@
-"""Skyhook baseline (method.md Section 7): the law, its linear closed loop, its tuning file.
+"""Skyhook tuning: the linear closed loop of the law and its grid-study point.
 
-The law is a pure function of two signals, so the runtime controller can call it:
-
-* ``chassis_velocity_m_s`` = z_s', the absolute vertical velocity of the chassis
-  (from an integrated accelerometer or an observer at run time), and
-* ``deflection_rate_m_s`` = z_def' = z_s' - z_us', the suspension deflection rate.
-
-``u = -c_sky (alpha z_s' + (1 - alpha) z_def')`` is the whole actuator force [N] (it
-replaces the damper; no extra -c0 z_def' is added). alpha = 0 is a passive damper
-c_sky, alpha = 1 the ideal skyhook damper. Plain Python, no ROS.
+The law itself and its parameter file are :mod:`suspension_core.skyhook`. Plain Python, no ROS.
 """
 from __future__ import annotations
 
-import math
-import os
-import tempfile
-from pathlib import Path
-
 import numpy as np
-import yaml
 
-from quarter_car_sim.vehicle import ConfigError, VehicleParameters, load_yaml_file
-
-from .models import StateSpace, quarter_car
-
-
-def skyhook_force(chassis_velocity_m_s: float, deflection_rate_m_s: float, alpha: float, c_sky_n_s_per_m: float) -> float:
-    """Skyhook actuator force ``u = -c_sky (alpha z_s' + (1 - alpha) z_def')`` [N].
-
-    Parameters
-    ----------
-    chassis_velocity_m_s : float
-        Absolute chassis velocity z_s' [m/s], z up.
-    deflection_rate_m_s : float
-        Deflection rate z_def' = z_s' - z_us' [m/s].
-    alpha : float
-        Share of the skyhook (absolute) damping, in [0, 1].
-    c_sky_n_s_per_m : float
-        Damping coefficient [N s/m], >= 0.
-    """
-    return -c_sky_n_s_per_m * (alpha * chassis_velocity_m_s + (1.0 - alpha) * deflection_rate_m_s)
+from suspension_core.linear_models import quarter_car
+from suspension_core.state_space import StateSpace
+from suspension_core.vehicle import VehicleParameters
 
 
 def skyhook_loop(vehicle: VehicleParameters, alpha: float, c_sky_n_s_per_m: float) -> StateSpace:
@@ -61,37 +30,3 @@ def skyhook_point(alpha: float, c_sky_n_s_per_m: float, vehicle: VehicleParamete
     return criterion_terms(loop), {}
 
 
-def save_skyhook_parameters(path: str | Path, alpha: float, c_sky_n_s_per_m: float, provenance: dict) -> None:
-    """Write the tuned Skyhook parameters atomically (temp file + os.replace)."""
-    path = Path(path)
-    doc = {"skyhook": {"alpha": float(alpha), "c_sky_n_s_per_m": float(c_sky_n_s_per_m),
-                       "law": "u = -c_sky (alpha z_s' + (1 - alpha) z_def'), total actuator force [N]",
-                       "signals": {"z_s'": "chassis absolute vertical velocity [m/s]",
-                                   "z_def'": "deflection rate z_s' - z_us' [m/s]"},
-                       "tuning": provenance}}
-    text = "# Skyhook parameters tuned by the criterion J_v (docs/design.md). Written by `criterion --skyhook`.\n"
-    text += yaml.safe_dump(doc, sort_keys=False)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=str(path.parent))
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-def load_skyhook_parameters(path: str | Path) -> tuple[float, float]:
-    """Read ``(alpha, c_sky_n_s_per_m)`` from a skyhook YAML file, checking the fields."""
-    data = load_yaml_file(path)
-    if not isinstance(data, dict) or not isinstance(data.get("skyhook"), dict):
-        raise ConfigError(path, "skyhook", "missing top-level 'skyhook:' mapping")
-    values = []
-    for key, low, high in (("alpha", 0.0, 1.0), ("c_sky_n_s_per_m", 0.0, math.inf)):
-        value = data["skyhook"].get(key)
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not low <= value <= high:
-            raise ConfigError(path, f"skyhook.{key}", f"expected a number in [{low}, {high}], got {value!r}")
-        values.append(float(value))
-    return values[0], values[1]

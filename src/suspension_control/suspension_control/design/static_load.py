@@ -13,10 +13,11 @@ from typing import Sequence
 import numpy as np
 import scipy.signal
 
-from quarter_car_sim.payload import Payload
-from quarter_car_sim.vehicle import VehicleParameters
+from suspension_core.payload import Payload
+from suspension_core.vehicle import VehicleParameters
 
-from .models import StateSpace, feedback_loop, measured_rows, quarter_car
+from suspension_core.linear_models import feedback_loop, measured_rows, quarter_car
+from suspension_core.state_space import StateSpace
 
 #: Every shipped controller keeps at least this fraction of the spring at DC (static sag at
 #: most 1.25 x the passive car's).

@@ -9,7 +9,7 @@ from typing import Sequence
 
 import numpy as np
 
-from quarter_car_sim.vehicle import VehicleParameters
+from suspension_core.vehicle import VehicleParameters
 
 from .criterion import GridStudy, controller_terms, grid_study, passive_terms
 from .lmi import synthesize_lti

@@ -19,9 +19,11 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from quarter_car_sim.vehicle import ConfigError, VehicleParameters
+from suspension_core.errors import ConfigError
+from suspension_core.vehicle import VehicleParameters
 
-from .models import CONTROLLER_INPUTS, StateSpace, measured_rows, quarter_car
+from suspension_core.linear_models import CONTROLLER_INPUTS, measured_rows, quarter_car
+from suspension_core.state_space import StateSpace
 
 #: Units a weight value may be written in, with their size in SI.
 LENGTH_UNITS_M: dict[str, float] = {"m": 1.0, "cm": 1e-2, "mm": 1e-3}

@@ -14,7 +14,7 @@ which waits for its files to load and its law to build (in a third thread, at mo
 ``load_timeout_s``), never holds up an answer; the threads share only the interpreter
 lock (the switch interval is :data:`SWITCH_INTERVAL_S`).
 
-The command-line contract of :mod:`quarter_car_sim.cli`: a bad params file, an unknown
+The command-line contract of :mod:`suspension_core.cli`: a bad params file, an unknown
 parameter, a bad value or an invalid file refuse to start with one line naming it, exit
 code 2; Ctrl-C and SIGTERM stop it with exit code 0.
 """
@@ -37,13 +37,13 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from suspension_msgs.msg import ControllerStatus, ForceCommand, PlantMeasurement
 
-from quarter_car_sim.cli import (EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, init_ros, one_line, print_error,
-                                 refuse_unknown_parameters)
-from quarter_car_sim.nodes.qos import SAMPLE_QOS
-from suspension_control.nodes.executors import make_executor, spin_until_shutdown
+from suspension_core.cli import EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, one_line, print_error
+from suspension_ros.node_runner import init_ros, refuse_unknown_parameters
+from suspension_ros.qos import SAMPLE_QOS
+from suspension_ros.executors import make_executor, spin_until_shutdown
 from suspension_control.runtime.configuration import (PARAMETERS, SPECS, BackgroundBuilder, SetupError,
-                                                      build_controller, check_runtime_change, check_value,
-                                                      jump_limit_samples, runtime_envelope)
+                                                      build_controller, jump_limit_samples)
+from suspension_core.parameters import check_runtime_change, check_value, runtime_envelope
 from suspension_control.runtime.loop import PeriodicLoop, WindowStatistics
 from suspension_control.runtime.sequence import COUNTER_MAX, DUPLICATE, JUMP, SequenceMonitor, sequence_advance
 from suspension_control.runtime.supervisor import (FAULT_IMPLAUSIBLE_STAMP, FAULT_INPUT_INTERRUPTED, FAULT_SEQUENCE,

@@ -36,10 +36,10 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 from suspension_msgs.msg import RecorderProgress
 
-from quarter_car_sim.cli import (EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, check_output_file, init_ros,
-                                 print_error, refuse_unknown_parameters)
-from quarter_car_sim.nodes.qos import PROGRESS_QOS
-from suspension_control.nodes.executors import make_executor
+from suspension_core.cli import EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, check_output_file, print_error
+from suspension_ros.node_runner import init_ros, refuse_unknown_parameters
+from suspension_ros.qos import PROGRESS_QOS
+from suspension_ros.executors import make_executor
 from suspension_control.recording import (BagSummary, BagWriteError, BagWriteFailed, BagWriter, QosProfile,
                                           UnknownMessageTypeError, lookup_definition, normalize_type_name)
 
@@ -395,7 +395,7 @@ def _stop_on_signals(stop: threading.Event) -> None:
 
 
 def main(args: list[str] | None = None) -> int:
-    """Entry point of ``ros2 run suspension_control recorder``; exit codes of :mod:`quarter_car_sim.cli`."""
+    """Entry point of ``ros2 run suspension_control recorder``; exit codes of :mod:`suspension_core.cli`."""
     program = "recorder"
     stop = threading.Event()
     try:

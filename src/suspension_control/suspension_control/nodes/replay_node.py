@@ -27,8 +27,9 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock
 
-from quarter_car_sim.cli import (EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, check_input_file, check_params_files,
-                                 init_ros, print_error, refuse_unknown_parameters)
+from suspension_core.cli import (EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, check_input_file, check_params_files,
+                                 print_error)
+from suspension_ros.node_runner import init_ros, refuse_unknown_parameters
 from suspension_control.nodes.recorder_node import message_class
 from suspension_control.recording import BagReadError, UnknownMessageTypeError, read_bag
 from suspension_control.recording.playback import PlaybackError, ScheduledMessage, playback_schedule
@@ -219,7 +220,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(args: list[str] | None = None) -> int:
-    """Entry point of ``ros2 run suspension_control replay``; exit codes of :mod:`quarter_car_sim.cli`."""
+    """Entry point of ``ros2 run suspension_control replay``; exit codes of :mod:`suspension_core.cli`."""
     program = "replay"
     argv = sys.argv if args is None else args
     try:

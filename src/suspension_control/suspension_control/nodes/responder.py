@@ -11,10 +11,10 @@ import rclpy
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
 
-from quarter_car_sim.nodes.qos import SAMPLE_QOS
+from suspension_ros.qos import SAMPLE_QOS
 from suspension_msgs.msg import ForceCommand, PlantMeasurement
 
-from suspension_control.nodes.executors import make_executor, spin_until_shutdown
+from suspension_ros.executors import make_executor, spin_until_shutdown
 
 
 class Responder(Node):

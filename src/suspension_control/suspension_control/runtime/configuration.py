@@ -38,17 +38,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping, Optional
 
-from quarter_car_sim.vehicle import ConfigError, VehicleParameters, load_vehicle
+from suspension_core.errors import ConfigError
+from suspension_core.vehicle import VehicleParameters, load_vehicle
 from suspension_control.runtime.blended_controller import ANTI_WINDUP_MODES
 from suspension_control.runtime.scheduling import DeflectionScheduler, ScheduleSettings
 from suspension_control.runtime.strategies import (STRATEGY_NAMES, HinfStrategy, LeakyIntegrator,
                                                    PassiveStrategy, SkyhookStrategy)
 from suspension_control.runtime.supervisor import RuntimeSettings
+from suspension_core.parameters import AT_LEAST_START, AT_MOST_START, ParameterSpec, check_value
 
 MODES = ("realtime", "lockstep")
-#: :attr:`ParameterSpec.envelope` values: how a safety parameter may change at run time.
-AT_MOST_START = "at_most_start"
-AT_LEAST_START = "at_least_start"
 
 
 class SetupError(ValueError):
@@ -58,38 +57,6 @@ class SetupError(ValueError):
         self.source = source
         self.problem = problem
         super().__init__(f"{source}: {problem}")
-
-
-@dataclass(frozen=True)
-class ParameterSpec:
-    """One node parameter.
-
-    Attributes
-    ----------
-    name : str
-    default : bool, int, float or str
-        Default value (the type of the parameter).
-    description : str
-        What it is, with its unit.
-    low, high : float, optional
-        Inclusive range of a number.
-    choices : tuple of str, optional
-        Allowed values of a string.
-    runtime : bool
-        May change at run time (otherwise only at start).
-    envelope : str
-        For a safety parameter that may change at run time: ``AT_MOST_START`` or
-        ``AT_LEAST_START`` (see :func:`runtime_envelope`); "" for the others.
-    """
-
-    name: str
-    default: Any
-    description: str
-    low: Optional[float] = None
-    high: Optional[float] = None
-    choices: tuple[str, ...] = ()
-    runtime: bool = True
-    envelope: str = ""
 
 
 PARAMETERS: tuple[ParameterSpec, ...] = (
@@ -167,60 +134,6 @@ SPECS: dict[str, ParameterSpec] = {spec.name: spec for spec in PARAMETERS}
 def default_values() -> dict[str, Any]:
     """Every parameter at its default."""
     return {spec.name: spec.default for spec in PARAMETERS}
-
-
-def runtime_envelope(spec: ParameterSpec, start_value: Any) -> Optional[tuple[Any, Any]]:
-    """The inclusive range a safety parameter may take at run time, or None when it has no envelope.
-
-    ``start_value`` is its value at start (params file, ``-p``, or the default): the bound.
-    """
-    if spec.envelope == AT_MOST_START:
-        return spec.low, start_value
-    if spec.envelope == AT_LEAST_START:
-        return start_value, spec.high
-    return None
-
-
-def check_runtime_change(spec: ParameterSpec, start_value: Any, value: Any) -> Optional[str]:
-    """Why ``spec`` may not take ``value`` at run time (None when it may).
-
-    Read-only parameters and values outside the envelope (:func:`runtime_envelope`) are
-    refused, naming the parameter and the envelope.
-    """
-    if not spec.runtime:
-        return f"'{spec.name}' is read-only at run time (its value at start, {start_value!r}, stays): restart the node"
-    envelope = runtime_envelope(spec, start_value)
-    if envelope is None:
-        return None
-    low, high = envelope
-    if isinstance(value, (int, float)) and not isinstance(value, bool) and not low <= value <= high:
-        direction = "lowered" if spec.envelope == AT_MOST_START else "raised"
-        return (f"'{spec.name}': {value} is outside its run-time envelope [{low}, {high}]: a safety parameter may "
-                f"only be {direction} at run time, the value at start ({start_value}) is the bound")
-    return None
-
-
-def check_value(spec: ParameterSpec, value: Any) -> Optional[str]:
-    """Why ``value`` is not acceptable for ``spec`` (None when it is)."""
-    default = spec.default
-    if isinstance(default, bool):
-        ok = isinstance(value, bool)
-    elif isinstance(default, int):
-        ok = isinstance(value, int) and not isinstance(value, bool)
-    elif isinstance(default, float):
-        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
-    else:
-        ok = isinstance(value, str)
-    if not ok:
-        return f"expected a {type(default).__name__}, got {value!r}"
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        if not math.isfinite(value):
-            return f"must be finite, got {value}"
-        if spec.low is not None and not spec.low <= value <= spec.high:
-            return f"{value} is outside [{spec.low}, {spec.high}]"
-    if spec.choices and value not in spec.choices:
-        return f"{value!r} is not one of {', '.join(spec.choices)}"
-    return None
 
 
 @dataclass
@@ -311,7 +224,7 @@ def build_controller(values: Mapping[str, Any], base_dir: Optional[Path] = None,
     if name == "passive":
         damper = None
         if v["passive_damper"] == "table":
-            from quarter_car_sim.tables import load_suspension_tables
+            from suspension_core.tables import load_suspension_tables
             path = _resolve(v["damper_table_file"], base_dir)
             try:
                 damper = load_suspension_tables(path).damper_force_n
@@ -334,7 +247,7 @@ def build_controller(values: Mapping[str, Any], base_dir: Optional[Path] = None,
 
 def _build_hinf(v: Mapping[str, Any], name: str, base_dir: Optional[Path], settings: RuntimeSettings,
                 setup: ControllerSetup) -> HinfStrategy:
-    from suspension_control.design.controller_file import ControllerFileError, load_vertex_controllers
+    from suspension_core.controller_file import ControllerFileError, load_vertex_controllers
 
     if not v["controller_file"]:
         raise SetupError("parameter 'controller_file'", f"strategy '{name}' needs a vertex-controller file")
@@ -380,7 +293,7 @@ def _build_hinf(v: Mapping[str, Any], name: str, base_dir: Optional[Path], setti
 
 def _design_skyhook_law(path: Path) -> Callable[[float, float], float]:
     """``suspension_control.design.skyhook.skyhook_force`` with the tuned parameters of ``path``."""
-    from suspension_control.design.skyhook import load_skyhook_parameters, skyhook_force
+    from suspension_core.skyhook import load_skyhook_parameters, skyhook_force
 
     alpha, c_sky_n_s_per_m = load_skyhook_parameters(path)
 

@@ -26,7 +26,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from suspension_control.design.polytope import polytope_weights
+from suspension_core.polytope import polytope_weights
 from suspension_control.runtime.blended_controller import BlendedController, choose_anti_windup, controller_inputs
 from suspension_control.runtime.scheduling import DeflectionScheduler
 
@@ -160,7 +160,7 @@ class HinfStrategy:
     """
 
     #: The measurements :meth:`compute` receives, by controller-input name
-    #: (``suspension_control.design.models.CONTROLLER_INPUTS``), in this order.
+    #: (``suspension_core.linear_models.CONTROLLER_INPUTS``), in this order.
     MEASURED_INPUTS: tuple[str, ...] = ("deflection_m", "sprung_accel_m_s2")
 
     def __init__(self, vertex_set: object, scheduler: Optional[DeflectionScheduler], anti_windup: str,

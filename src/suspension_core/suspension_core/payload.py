@@ -25,7 +25,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from quarter_car_sim.roads import MappingFields, half_cosine_ramp
+from suspension_core.fields import MappingFields
+from suspension_core.profiles import half_cosine_ramp
 
 
 @dataclass(frozen=True)

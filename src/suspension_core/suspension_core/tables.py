@@ -24,7 +24,9 @@ from typing import Any, Callable, Mapping, overload
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from quarter_car_sim.vehicle import ConfigError, VehicleParameters, load_yaml_file
+from suspension_core.errors import ConfigError
+from suspension_core.vehicle import VehicleParameters
+from suspension_core.yaml_io import load_yaml_file
 
 _TOP_KEY = "suspension_tables"
 

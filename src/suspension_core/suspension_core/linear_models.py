@@ -14,7 +14,8 @@ from typing import Sequence
 
 import numpy as np
 
-from quarter_car_sim.vehicle import VehicleParameters
+from suspension_core.state_space import StateSpace
+from suspension_core.vehicle import VehicleParameters
 
 #: Names of the physical outputs every closed loop here exposes, in this order.
 OUTPUT_NAMES: tuple[str, ...] = ("z_s", "z_def", "z_s_acc", "z_us")
@@ -45,26 +46,6 @@ CONTROLLER_INPUTS: dict[str, ControllerInput] = {
     "deflection_m": ControllerInput("z_def", "m", "suspension deflection z_s - z_us from static equilibrium"),
     "sprung_accel_m_s2": ControllerInput("z_s_acc", "m/s^2", "chassis vertical acceleration z_s'', gravity removed"),
 }
-
-
-@dataclass(frozen=True)
-class StateSpace:
-    """A continuous-time state-space model ``x' = A x + B u``, ``y = C x + D u``."""
-
-    A: np.ndarray
-    B: np.ndarray
-    C: np.ndarray
-    D: np.ndarray
-
-    @property
-    def n_states(self) -> int:
-        return int(self.A.shape[0])
-
-    def is_stable(self, margin: float = 0.0) -> bool:
-        """True when every eigenvalue of A has real part below ``-margin``."""
-        if self.n_states == 0:
-            return True
-        return bool(np.max(np.linalg.eigvals(self.A).real) < -margin)
 
 
 def quarter_car(vehicle: VehicleParameters, damping_n_s_m: float | None = None) -> StateSpace:

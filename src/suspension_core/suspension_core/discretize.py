@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
-from .models import StateSpace
+from suspension_core.state_space import StateSpace
 
 #: Discretization methods a vertex-controller file may name.
 METHODS: tuple[str, ...] = ("tustin", "zoh")
@@ -57,7 +57,7 @@ def sampled_loop(car: StateSpace, controller_d: StateSpace, sample_time_s: float
                  delay_samples: int = 0) -> StateSpace:
     """Discrete closed loop of a car sampled at T with a discrete controller.
 
-    The car (inputs ``[z_r, u]``, from :func:`~suspension_control.design.models.quarter_car`)
+    The car (inputs ``[z_r, u]``, from :func:`~suspension_core.linear_models.quarter_car`)
     is discretized with a zero-order hold on both inputs (u is held by the runtime; the
     road is treated as held too, an approximation that only matters near Nyquist). The
     controller reads ``y[k]``, the measured rows at ``t = kT``, and its output is applied at
@@ -82,7 +82,7 @@ def sampled_loop(car: StateSpace, controller_d: StateSpace, sample_time_s: float
         T [s].
     measured_row : int or list of int
         Rows of ``car.C`` the controller measures (1 = z_def, 2 = z_s'';
-        :func:`~suspension_control.design.models.measured_rows`).
+        :func:`~suspension_core.linear_models.measured_rows`).
     delay_samples : {0, 1}
         Samples between computing u and applying it.
 

@@ -23,11 +23,13 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 import yaml
 
-from quarter_car_sim.vehicle import ConfigError, VehicleParameters, load_yaml_file
-
-from .discretize import METHODS, discretize, sampled_loop, spectral_radius
-from .models import CONTROLLER_INPUTS, StateSpace, controller_loop, measured_rows, quarter_car
-from .polytope import polytope_weights, vertex_coordinates
+from suspension_core.discretize import METHODS, discretize, sampled_loop, spectral_radius
+from suspension_core.errors import ConfigError
+from suspension_core.linear_models import CONTROLLER_INPUTS, controller_loop, measured_rows, quarter_car
+from suspension_core.polytope import polytope_weights, vertex_coordinates
+from suspension_core.state_space import StateSpace
+from suspension_core.vehicle import VehicleParameters
+from suspension_core.yaml_io import load_yaml_file
 
 FORMAT_NAME = "suspension_control/vertex_controllers"
 #: The version :func:`save_vertex_controllers` writes (2: the ``inputs`` list).
@@ -45,7 +47,7 @@ DISCRETE_RTOL = 1e-6
 class ControllerFileError(ConfigError):
     """A vertex-controller file or object is invalid. ``str()`` names the file and the field.
 
-    The project's :class:`~quarter_car_sim.vehicle.ConfigError` for controller files.
+    The project's :class:`~suspension_core.errors.ConfigError` for controller files.
 
     Attributes
     ----------
@@ -63,23 +65,6 @@ class ControllerFileError(ConfigError):
 
 
 @dataclass(frozen=True)
-class StateSpaceMatrices:
-    """Controller matrices: inputs y (the file's ``inputs``, one column of B and D each), output u_hinf [N]."""
-
-    A: np.ndarray
-    B: np.ndarray
-    C: np.ndarray
-    D: np.ndarray
-
-    def as_state_space(self) -> StateSpace:
-        return StateSpace(self.A, self.B, self.C, self.D)
-
-    @classmethod
-    def from_state_space(cls, system: StateSpace) -> "StateSpaceMatrices":
-        return cls(*(np.array(m, dtype=float) for m in (system.A, system.B, system.C, system.D)))
-
-
-@dataclass(frozen=True)
 class ControllerVertex:
     """One vertex controller.
 
@@ -87,15 +72,15 @@ class ControllerVertex:
     ----------
     coordinates : numpy.ndarray
         Scheduling-parameter values at this vertex, shape ``(n_params,)``.
-    continuous : StateSpaceMatrices
+    continuous : StateSpace
         The synthesized continuous-time controller.
-    discrete : StateSpaceMatrices
+    discrete : StateSpace
         Its discretization for ``sample_time_s`` with ``discretization``.
     """
 
     coordinates: np.ndarray
-    continuous: StateSpaceMatrices
-    discrete: StateSpaceMatrices
+    continuous: StateSpace
+    discrete: StateSpace
 
 
 @dataclass(frozen=True)
@@ -105,7 +90,7 @@ class VertexControllerSet:
     Vertex ``i`` sits at ``bounds[j, 0]`` when bit ``j`` of ``i`` is 0 and at
     ``bounds[j, 1]`` when it is 1. The force applied is ``u = u_hinf - c0 z_def'``.
     The controller inputs ``y`` are the measurements named by ``inputs`` (names of
-    :data:`~suspension_control.design.models.CONTROLLER_INPUTS`), in the order of the
+    :data:`~suspension_core.linear_models.CONTROLLER_INPUTS`), in the order of the
     columns of B and D; the default is the deflection alone (a version-1 file).
     """
 
@@ -133,7 +118,7 @@ class VertexControllerSet:
     def n_states(self) -> int:
         return int(self.vertices[0].continuous.A.shape[0])
 
-    def blended(self, rho: np.ndarray | Sequence[float] = (), form: str = "discrete") -> StateSpaceMatrices:
+    def blended(self, rho: np.ndarray | Sequence[float] = (), form: str = "discrete") -> StateSpace:
         """The controller frozen at ``rho``: ``sum_i alpha_i(rho) [A_i B_i; C_i D_i]``.
 
         Parameters
@@ -145,12 +130,12 @@ class VertexControllerSet:
 
         Returns
         -------
-        StateSpaceMatrices
+        StateSpace
             B and D with one column per entry of :attr:`inputs`.
         """
         alpha = polytope_weights(np.asarray(rho, dtype=float), self.bounds)
         mats = [getattr(v, form) for v in self.vertices]
-        return StateSpaceMatrices(*(sum(a * getattr(m, name) for a, m in zip(alpha, mats))
+        return StateSpace(*(sum(a * getattr(m, name) for a, m in zip(alpha, mats))
                                     for name in ("A", "B", "C", "D")))
 
     def vehicle(self) -> VehicleParameters:
@@ -314,7 +299,7 @@ _Dumper.add_representer(_FlowList, lambda dumper, data: dumper.represent_sequenc
     "tag:yaml.org,2002:seq", data, flow_style=True))
 
 
-def _matrices_doc(matrices: StateSpaceMatrices) -> dict[str, Any]:
+def _matrices_doc(matrices: StateSpace) -> dict[str, Any]:
     return {name: _FlowList([_FlowList(row) for row in _plain(np.atleast_2d(getattr(matrices, name)))])
             for name in ("A", "B", "C", "D")}
 
@@ -409,7 +394,7 @@ def _parse(data: Any, path: Path) -> VertexControllerSet:
             block = _require(raw, form, path, where + ".")
             if not isinstance(block, Mapping):
                 raise ControllerFileError(path, f"{where}.{form}", "expected a mapping with A, B, C, D")
-            forms[form] = StateSpaceMatrices(*(
+            forms[form] = StateSpace(*(
                 _matrix(_require(block, m, path, f"{where}.{form}."), path, f"{where}.{form}.{m}")
                 for m in ("A", "B", "C", "D")))
         vertices.append(ControllerVertex(coordinates, forms["continuous"], forms["discrete"]))
@@ -505,7 +490,7 @@ def _validate(c: VertexControllerSet, path: str | Path, *, check_stability: bool
                                               f"got {value.shape}")
                 if not np.all(np.isfinite(value)):
                     raise ControllerFileError(path, f"{where}.{form}.{name}", "contains non-finite values")
-        fresh = discretize(vertex.continuous.as_state_space(), c.sample_time_s, c.discretization)
+        fresh = discretize(vertex.continuous, c.sample_time_s, c.discretization)
         for name in ("A", "B", "C", "D"):
             stored, ref = np.asarray(getattr(vertex.discrete, name)), getattr(fresh, name)
             scale = max(1.0, float(np.max(np.abs(ref))) if ref.size else 1.0)
@@ -525,14 +510,14 @@ def _validate(c: VertexControllerSet, path: str | Path, *, check_stability: bool
     for i, vertex in enumerate(c.vertices):
         where = f"vertices[{i}]"
         try:
-            loop = controller_loop(vehicle, vertex.continuous.as_state_space(), c.c0_n_s_per_m, inputs)
+            loop = controller_loop(vehicle, vertex.continuous, c.c0_n_s_per_m, inputs)
         except ValueError as exc:  # an algebraic loop with no solution
             raise ControllerFileError(path, f"{where}.continuous.D", str(exc)) from exc
         worst = float(np.max(np.linalg.eigvals(loop.A).real))
         if not worst < 0.0:
             raise ControllerFileError(path, f"{where}.continuous",
                                       f"closed loop on the nominal car is unstable (max Re(eig) = {worst:.4g})")
-        radius = spectral_radius(sampled_loop(car, vertex.discrete.as_state_space(), c.sample_time_s, rows).A)
+        radius = spectral_radius(sampled_loop(car, vertex.discrete, c.sample_time_s, rows).A)
         if not radius < 1.0:
             raise ControllerFileError(path, f"{where}.discrete",
                                       f"closed loop sampled at {c.sample_time_s} s is unstable "

@@ -15,7 +15,8 @@ A refusal is one line on standard error, ``<program>: error: <what>: <problem>``
 the file, field or parameter; never a traceback. Inputs and output folders are checked
 before any expensive work.
 
-ROS is imported only inside the functions that need it.
+Plain Python, no ROS: the ROS side of the contract (``rclpy.init``, unknown parameters,
+the node runner) is :mod:`suspension_ros.node_runner`.
 """
 from __future__ import annotations
 
@@ -25,14 +26,15 @@ import stat
 import sys
 import tempfile
 from pathlib import Path
-from typing import Any, Callable, Iterable, Sequence
+from typing import Callable, Sequence
+
+from suspension_core.errors import ConfigError
+from suspension_core.yaml_io import load_yaml_file
 
 EXIT_OK = 0
 EXIT_FAILURE = 1
 EXIT_USAGE = 2
 
-# Parameters every rclpy node declares by itself (never "unknown").
-_BUILTIN_PARAMETERS = frozenset({"use_sim_time", "start_type_description_service"})
 
 
 class UsageError(Exception):
@@ -61,8 +63,6 @@ def check_params_files(args: Sequence[str] | None) -> None:
     rcl's own refusal is a multi-line log and traceback; this one names the file and the
     problem on one line (:class:`UsageError`).
     """
-    from quarter_car_sim.vehicle import ConfigError, load_yaml_file
-
     for name in params_files(args):
         try:
             data = load_yaml_file(Path(name))
@@ -75,39 +75,6 @@ def check_params_files(args: Sequence[str] | None) -> None:
             if not isinstance(section, dict) or not isinstance(section.get("ros__parameters"), dict):
                 raise UsageError(f"params file {name}: field '{node_name}': expected a mapping with "
                                  f"'ros__parameters'")
-
-
-def init_ros(args: Sequence[str] | None = None, **kwargs: Any) -> None:
-    """``rclpy.init`` after :func:`check_params_files`; :class:`UsageError` if rcl refuses."""
-    import rclpy
-
-    check_params_files(args)
-    try:
-        rclpy.init(args=args, **kwargs)
-    except Exception as exc:  # RCLError and friends: a command line rcl cannot take
-        raise UsageError(f"cannot start ROS: {one_line(exc)}") from None
-
-
-def unknown_parameters(node: Any, also_known: Iterable[str] = ()) -> list[str]:
-    """Names given to ``node`` (params file or ``-p``) that it does not declare.
-
-    rclpy ignores them silently, so a typo (``force_limt_n``) would leave the default in
-    force; the caller refuses to start instead.
-    """
-    # rclpy keeps the overrides of the command line and params files in this attribute;
-    # there is no public accessor in Jazzy.
-    overrides = getattr(node, "_parameter_overrides", {}) or {}
-    known = set(_BUILTIN_PARAMETERS) | set(also_known)
-    return sorted(name for name in overrides if name not in known and not node.has_parameter(name))
-
-
-def refuse_unknown_parameters(node: Any, also_known: Iterable[str] = ()) -> None:
-    """:class:`UsageError` naming every parameter ``node`` was given but does not declare."""
-    unknown = unknown_parameters(node, also_known)
-    if unknown:
-        plural = "s" if len(unknown) > 1 else ""
-        raise UsageError(f"unknown parameter{plural} {', '.join(repr(n) for n in unknown)} for "
-                         f"{node.get_name()} (a typo? `--ros-args` lists must match the declared names)")
 
 
 def check_output_dir(path: str | Path, what: str = "output folder") -> Path:

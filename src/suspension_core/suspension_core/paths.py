@@ -1,0 +1,45 @@
+"""The path policy: where a relative file name in a parameter or configuration file is looked for.
+
+One policy for every file the stack reads: an absolute path as is; a relative one against
+the folders the caller gives (the folder of the file that names it, first), then the
+current folder, then the repository root (``$SUSPENSION_ROOT``, set by ``ros2_ws/env.sh``).
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from suspension_core.errors import ConfigError
+
+
+def resolve_path(path: str | Path, base_dirs: "list[Path] | tuple[Path, ...]" = (), *,
+                 source: str | Path = "<parameters>", field: str = "path") -> Path:
+    """Find a configuration file given by a possibly relative path.
+
+    An absolute path is used as is. A relative one is tried against each of
+    ``base_dirs`` in order, then the current directory, then ``$SUSPENSION_ROOT`` (the
+    repository root, set by ``ros2_ws/env.sh``), so that paths in parameter files may be
+    written relative to the repository root.
+
+    Raises
+    ------
+    ConfigError
+        No candidate exists; the message names ``source`` and ``field`` and the places tried.
+    """
+    candidate = Path(os.path.expanduser(str(path)))
+    if candidate.is_absolute():
+        if candidate.exists():
+            return candidate
+        raise ConfigError(source, field, f"file not found: {candidate}")
+    roots = [Path(d) for d in base_dirs] + [Path.cwd()]
+    if os.environ.get("SUSPENSION_ROOT"):
+        roots.append(Path(os.environ["SUSPENSION_ROOT"]))
+    tried: list[str] = []
+    for root in roots:
+        if str(root) in tried:
+            continue
+        full = root / candidate
+        if full.exists():
+            return full.resolve()
+        tried.append(str(root))
+    raise ConfigError(source, field, f"file not found: {str(path)!r} (relative to {', '.join(tried)})")
