@@ -6,7 +6,7 @@
 
 Prints three groups of figures:
 
-1. Compute time per update, in process, no DDS (LPV file of config/controller/lpv.yaml on
+1. Compute time per update, in process, no DDS (LPV file of config/nodes/controller/lpv.yaml on
    a deflection signal that sweeps the schedule): schedule, blend + state update, the whole
    supervised update, filling the ForceCommand, publishing it, and the sum.
    Targets: median <= 30 us, p99 <= 100 us (schedule, blend, state update, message).
@@ -54,7 +54,7 @@ def bench_compute(updates: int, controller_file: str | None = None) -> None:
     from suspension_control.runtime.supervisor import ControllerRuntime
     import yaml
 
-    values = yaml.safe_load((REPO / "config/controller/lpv.yaml").read_text())["controller_node"]["ros__parameters"]
+    values = yaml.safe_load((REPO / "config/nodes/controller/lpv.yaml").read_text())["controller_node"]["ros__parameters"]
     if controller_file:
         values["controller_file"] = controller_file
     setup = build_controller(values, base_dir=REPO)
@@ -137,7 +137,7 @@ def bench_compute(updates: int, controller_file: str | None = None) -> None:
 def start_plant(pacing: str, duration_s: float, scenario: str, wait_for_subscribers: int) -> subprocess.Popen:
     params = "plant_two_dof.yaml" if pacing == "lockstep" else "plant_two_dof_realtime.yaml"
     argv = ["ros2", "run", "quarter_car_sim", "plant_node", "--ros-args", "--params-file",
-            str(REPO / "config/plant" / params), "-p", f"scenario_file:={REPO / 'config/scenarios' / scenario}",
+            str(REPO / "config/nodes/plant" / params), "-p", f"scenario_file:={REPO / 'config/scenarios' / scenario}",
             "-p", f"duration_s:={float(duration_s)}", "-p", f"wait_for_subscribers:={wait_for_subscribers}"]
     return subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
 
@@ -168,7 +168,7 @@ def bench_realtime(duration_s: float, controller_file: str | None = None) -> Non
         bare.run(duration_s)
         bare_fraction = loop_summary("bare 1 ms loop (no ROS)", bare_stats.all_periods_s, bare.updates,
                                      bare.missed_periods)
-        rclpy.init(args=["--ros-args", "--params-file", str(REPO / "config/controller/lpv.yaml"),
+        rclpy.init(args=["--ros-args", "--params-file", str(REPO / "config/nodes/controller/lpv.yaml"),
                          "-p", "mode:=realtime"] + (["-p", f"controller_file:={controller_file}"] if controller_file
                                                     else []))
         node = ControllerNode()
@@ -204,7 +204,7 @@ def bench_lockstep(duration_s: float, controller_file: str | None = None) -> Non
         overrides = ["-p", f"controller_file:={controller_file}"] if controller_file and strategy == "lpv" else []
         controller = subprocess.Popen(
             ["ros2", "run", "suspension_control", "controller_node", "--ros-args", "--params-file",
-             str(REPO / f"config/controller/{strategy}.yaml"), "-p", "mode:=lockstep"] + overrides,
+             str(REPO / f"config/nodes/controller/{strategy}.yaml"), "-p", "mode:=lockstep"] + overrides,
             stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT, start_new_session=True)
         try:
             plant = start_plant("lockstep", duration_s, "step_reference.yaml", 1)
@@ -227,7 +227,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--lockstep-duration-s", type=float, default=10.0, help="simulated lockstep length [s]")
     parser.add_argument("--skip", choices=("compute", "realtime", "lockstep"), action="append", default=[])
     parser.add_argument("--controller-file", default=None,
-                        help="vertex-controller file in place of config/controller/lpv.yaml's (one parameter)")
+                        help="vertex-controller file in place of config/nodes/controller/lpv.yaml's (one parameter)")
     args = parser.parse_args(argv)
     if args.controller_file:
         args.controller_file = str(Path(args.controller_file).resolve())

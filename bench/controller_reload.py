@@ -68,11 +68,11 @@ def bench_loop(changes: int, switch_interval_s: float) -> None:
     controller = subprocess.Popen(
         [sys.executable, "-c", "import sys; from suspension_control.nodes import controller_node as c; "
          f"c.SWITCH_INTERVAL_S = {switch_interval_s!r}; sys.exit(c.main())",
-         "--ros-args", "--params-file", str(REPO / "config/controller/lpv.yaml"), "-p", "mode:=realtime"],
+         "--ros-args", "--params-file", str(REPO / "config/nodes/controller/lpv.yaml"), "-p", "mode:=realtime"],
         stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT, start_new_session=True)
     plant = subprocess.Popen(
         ["ros2", "run", "quarter_car_sim", "plant_node", "--ros-args", "--params-file",
-         str(REPO / "config/plant/plant_two_dof_realtime.yaml"),
+         str(REPO / "config/nodes/plant/plant_two_dof_realtime.yaml"),
          "-p", f"scenario_file:={REPO / 'config/scenarios/iso8608_class_c.yaml'}",
          "-p", f"duration_s:={changes + 6.0}"],
         stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT, start_new_session=True)

@@ -116,10 +116,10 @@ def trial(name: str) -> str:
     env = transport_env(name, claim_domain_id())
     os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
     plant = subprocess.Popen(["ros2", "run", "quarter_car_sim", "plant_node", "--ros-args", "--params-file",
-                              str(ROOT / "config/plant/plant_two_dof_realtime.yaml"), "-p", "duration_s:=600.0"],
+                              str(ROOT / "config/nodes/plant/plant_two_dof_realtime.yaml"), "-p", "duration_s:=600.0"],
                              env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     controller = subprocess.Popen(["ros2", "run", "suspension_control", "controller_node", "--ros-args",
-                                   "--params-file", str(ROOT / "config/controller/lpv.yaml"), "-p", "mode:=realtime"],
+                                   "--params-file", str(ROOT / "config/nodes/controller/lpv.yaml"), "-p", "mode:=realtime"],
                                   env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                                   start_new_session=True)
     statuses: list[tuple[float, float, int, int]] = []  # received at, period_max_s, missed_periods, updates

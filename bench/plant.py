@@ -85,7 +85,7 @@ def bench_physics(steps: int) -> None:
     try:
         from suspension_core.tables import load_suspension_tables
 
-        tables = load_suspension_tables(ROOT / "config/plant/suspension_tables.yaml")
+        tables = load_suspension_tables(ROOT / "config/vehicle/suspension_tables.yaml")
         cases.append(("two_dof (tables)", "two_dof", {"tables": tables}))
     except Exception as exc:  # report, do not hide
         print(f"physics: two_dof with tables skipped: {exc}")
@@ -268,7 +268,7 @@ def bench_lockstep(duration_s: float, backends: list[str]) -> None:
         ceiling = ping_ceiling(int(duration_s * 1000), mode)
         print(f"  baseline: bare pinger (no physics) vs responder {mode:8s} {ceiling:7,.0f} round trips/s")
         for backend in backends:
-            params = "config/plant/plant_two_dof.yaml" if backend == "two_dof" else "config/plant/plant_mujoco.yaml"
+            params = "config/nodes/plant/plant_two_dof.yaml" if backend == "two_dof" else "config/nodes/plant/plant_mujoco.yaml"
             try:
                 stats = run_plant(params, {"duration_s": str(duration_s), "backend": backend}, responder_argv(mode))
             except Exception as exc:
@@ -304,7 +304,7 @@ def bench_realtime(duration_s: float, responders: list[str]) -> None:
     base = late / steps
     print(f"  bare Python 1 ms sleep loop     late {late:6d} of {steps} = {100 * base:6.3f} %  (worst {worst:.1f} ms)")
     for mode in responders:
-        stats = run_plant("config/plant/plant_two_dof_realtime.yaml", {"duration_s": str(duration_s)},
+        stats = run_plant("config/nodes/plant/plant_two_dof_realtime.yaml", {"duration_s": str(duration_s)},
                           responder_argv(mode))
         node_late = int(stats["late_steps"]) / int(stats["steps"])
         ratio = f"{node_late / base:.2f} x the bare loop" if base > 0 else "bare loop had none late"

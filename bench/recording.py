@@ -104,7 +104,7 @@ def bare_loop_overruns(seconds: float = 2.0) -> tuple[float, float]:
 def recorder_run(rate_hz: float, seconds: float, folder: Path, executor: str) -> tuple[list[int], list[int], float]:
     env = dict(os.environ, ROS_DOMAIN_ID=str(claim_domain_id()))
     bag = folder / f"bench_{int(rate_hz)}.mcap"
-    rec = subprocess.Popen([str(RECORDER), "--ros-args", "--params-file", str(REPO / "config/recording/recorder.yaml"),
+    rec = subprocess.Popen([str(RECORDER), "--ros-args", "--params-file", str(REPO / "config/nodes/recording/recorder.yaml"),
                             "-p", f"output_path:={bag}", "-p", "overwrite:=true", "-p", "stop_after_idle_s:=1.5",
                             "-p", f"executor:={executor}"],
                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)

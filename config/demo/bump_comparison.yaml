@@ -11,14 +11,14 @@ demo:
   plant:
     package: quarter_car_sim
     executable: plant_node
-    params_file: config/plant/plant_mujoco.yaml
+    params_file: config/nodes/plant/plant_mujoco.yaml
     wait_for_subscribers: 2       # controller and recorder
     overrides:
       recorder_window_steps: 500  # lockstep: never more than 500 steps ahead of the bag (no sample lost)
   recorder:
     package: suspension_control
     executable: recorder
-    params_file: config/recording/recorder.yaml
+    params_file: config/nodes/recording/recorder.yaml
     overrides:
       stop_after_idle_s: 2.0      # the recorder closes its bag once the run has ended
   # Node parameter names the demo sets on top of the params files.
@@ -31,15 +31,15 @@ demo:
     recorder_output: output_path
   runs:
     - label: passive
-      controller_params: config/controller/passive.yaml
+      controller_params: config/nodes/controller/passive.yaml
     - label: lti_comfort
-      controller_params: config/controller/lti_comfort.yaml
+      controller_params: config/nodes/controller/lti_comfort.yaml
     - label: lti_roadholding
-      controller_params: config/controller/lti_roadholding.yaml
+      controller_params: config/nodes/controller/lti_roadholding.yaml
     - label: lpv
-      controller_params: config/controller/lpv.yaml
+      controller_params: config/nodes/controller/lpv.yaml
     - label: skyhook              # the comfort-tuned Skyhook (config/controllers/skyhook.yaml, shipped)
-      controller_params: config/controller/skyhook.yaml
+      controller_params: config/nodes/controller/skyhook.yaml
   # Vertex-controller files the runs need: synthesized from these designs if missing.
   controller_files:
     config/controllers/lti_comfort.yaml: config/design/lti_comfort.yaml

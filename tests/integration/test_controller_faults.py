@@ -28,7 +28,7 @@ pytestmark = pytest.mark.ros
 
 REPO = Path(__file__).resolve().parents[2]
 TOP = (1 << 64) - 1
-LPV_PARAMS = yaml.safe_load((REPO / "config/controller/lpv.yaml").read_text())["controller_node"]["ros__parameters"]
+LPV_PARAMS = yaml.safe_load((REPO / "config/nodes/controller/lpv.yaml").read_text())["controller_node"]["ros__parameters"]
 FORCE_LIMIT_N = LPV_PARAMS["force_limit_n"]
 TRANSFER_STEP_N = 2 * FORCE_LIMIT_N * LPV_PARAMS["sample_time_s"] / LPV_PARAMS["transfer_time_s"]  # 60 N
 RECOVERY = LPV_PARAMS["recovery_samples"]
@@ -356,7 +356,7 @@ def test_sequence_wrap_around_is_in_order(start_process, stand_in, tmp_path: Pat
 def start_plant(start_process, pacing: str, *overrides: str):
     config = "plant_two_dof.yaml" if pacing == "lockstep" else "plant_two_dof_realtime.yaml"
     argv = ["ros2", "run", "quarter_car_sim", "plant_node", "--ros-args",
-            "--params-file", str(REPO / "config/plant" / config),
+            "--params-file", str(REPO / "config/nodes/plant" / config),
             "-p", f"scenario_file:={REPO / 'config/scenarios/iso8608_class_c.yaml'}",
             "-p", "wait_for_subscribers:=2"]  # the controller and the listener
     for item in overrides:
@@ -549,11 +549,11 @@ def test_refusals_are_one_line_with_exit_2(start_process, tmp_path: Path, case: 
         params.write_text(billion_laughs())
         expect = [str(params), "MAX_YAML_ALIAS_NODES"]
     elif case == "typo_in_file":
-        params.write_text((REPO / "config/controller/lpv.yaml").read_text().replace(
+        params.write_text((REPO / "config/nodes/controller/lpv.yaml").read_text().replace(
             "force_limit_n: 3000.0", "force_limt_n: 2000.0"))
         expect = ["force_limt_n", "unknown parameter"]
     else:
-        params.write_text((REPO / "config/controller/lpv.yaml").read_text())
+        params.write_text((REPO / "config/nodes/controller/lpv.yaml").read_text())
         overrides, expect = {
             "unknown_p": (["bogus:=1.0"], ["'bogus'", "unknown parameter"]),
             "wrong_type": (["force_limit_n:=3000"], ["force_limit_n", "INTEGER"]),

@@ -22,14 +22,14 @@ EXAMPLE_LTI = REPO / "config" / "controllers" / "example_lti.yaml"
 
 
 #: The schedule these tests were written for (the test file's rho1 in [0.1, 0.9]), over
-#: config/controller/lpv.yaml's own (theta in [0, 1] with a lead).
+#: config/nodes/controller/lpv.yaml's own (theta in [0, 1] with a lead).
 TEST_SCHEDULE = ("rho_min:=0.1", "rho_max:=0.9", "schedule_comfort_fraction:=0.3", "schedule_limit_fraction:=0.7",
                  "schedule_lead_time_s:=0.0")
 
 
 def controller_argv(params_file: str, *overrides: str) -> list[str]:
     argv = ["ros2", "run", "suspension_control", "controller_node", "--ros-args", "--params-file",
-            str(REPO / "config" / "controller" / params_file)]
+            str(REPO / "config" / "nodes" / "controller" / params_file)]
     for item in overrides:
         argv += ["-p", item]
     return argv

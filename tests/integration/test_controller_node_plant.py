@@ -91,13 +91,13 @@ def listener(rclpy_context):
 
 def test_lpv_against_the_two_dof_plant_schedules_on_the_bump(start_process, listener) -> None:
     controller = start_process(["ros2", "run", "suspension_control", "controller_node", "--ros-args",
-                                "--params-file", str(REPO / "config/controller/lpv.yaml"), "-p", "mode:=lockstep"])
+                                "--params-file", str(REPO / "config/nodes/controller/lpv.yaml"), "-p", "mode:=lockstep"])
     deadline = time.monotonic() + 30.0
     while listener.command_sub.get_publisher_count() < 1:  # matched: no command can be missed
         assert time.monotonic() < deadline and controller.proc.poll() is None, controller.output()
         time.sleep(0.05)
     plant = start_process(["ros2", "run", "quarter_car_sim", "plant_node", "--ros-args",
-                           "--params-file", str(REPO / "config/plant/plant_two_dof.yaml"),
+                           "--params-file", str(REPO / "config/nodes/plant/plant_two_dof.yaml"),
                            "-p", f"scenario_file:={REPO / 'config/scenarios/bump.yaml'}",
                            "-p", "wait_for_subscribers:=2"])  # the controller and this listener
     assert plant.wait(timeout=120) == 0, plant.output()
@@ -118,7 +118,7 @@ def test_lpv_against_the_two_dof_plant_schedules_on_the_bump(start_process, list
     before = [rho[k] for k in range(0, 1000) if k in rho]          # bump starts at t = 1 s
     during = [rho[k] for k in range(1000, 1300) if k in rho]
     after = [rho[k] for k in range(3500, 4001) if k in rho]
-    params = yaml.safe_load((REPO / "config/controller/lpv.yaml").read_text())["controller_node"]["ros__parameters"]
+    params = yaml.safe_load((REPO / "config/nodes/controller/lpv.yaml").read_text())["controller_node"]["ros__parameters"]
     rho_max = params["rho_max"]
     assert min(before) == pytest.approx(rho_max)                  # comfort on the flat road
     assert min(during) < 0.5 * rho_max                            # toward deflection control on the bump
@@ -157,14 +157,14 @@ def test_two_input_controller_against_the_two_dof_plant_applies_the_file_law(
     law = acceleration_feedback(static_gain_controller([[-5000.0]]), 2000.0)
     path = write_controller_file(tmp_path / "two_input.yaml", law, ("deflection_m", "sprung_accel_m_s2"))
     controller = start_process(["ros2", "run", "suspension_control", "controller_node", "--ros-args",
-                                "--params-file", str(REPO / "config/controller/lti_comfort.yaml"),
+                                "--params-file", str(REPO / "config/nodes/controller/lti_comfort.yaml"),
                                 "-p", "mode:=lockstep", "-p", f"controller_file:={path}", "-p", "anti_windup:=none"])
     deadline = time.monotonic() + 30.0
     while listener.command_sub.get_publisher_count() < 1:
         assert time.monotonic() < deadline and controller.proc.poll() is None, controller.output()
         time.sleep(0.05)
     plant = start_process(["ros2", "run", "quarter_car_sim", "plant_node", "--ros-args",
-                           "--params-file", str(REPO / "config/plant/plant_two_dof.yaml"),
+                           "--params-file", str(REPO / "config/nodes/plant/plant_two_dof.yaml"),
                            "-p", f"scenario_file:={REPO / 'config/scenarios/bump.yaml'}",
                            "-p", "wait_for_subscribers:=2"])
     assert plant.wait(timeout=120) == 0, plant.output()

@@ -119,10 +119,10 @@ class Probe:
 def start_graph(start_process, env: dict[str, str] | None) -> list:
     """Plant node and controller node in real time, as a user starts them; returns both processes."""
     plant = start_process(["ros2", "run", "quarter_car_sim", "plant_node", "--ros-args", "--params-file",
-                           str(REPO / "config/plant/plant_two_dof_realtime.yaml"), "-p", "duration_s:=600.0"],
+                           str(REPO / "config/nodes/plant/plant_two_dof_realtime.yaml"), "-p", "duration_s:=600.0"],
                           env=env)
     controller = start_process(["ros2", "run", "suspension_control", "controller_node", "--ros-args",
-                                "--params-file", str(REPO / "config/controller/lpv.yaml"), "-p", "mode:=realtime"],
+                                "--params-file", str(REPO / "config/nodes/controller/lpv.yaml"), "-p", "mode:=realtime"],
                                env=env)
     return [plant, controller]
 

@@ -82,7 +82,7 @@ class Responder:
 
 def start_plant(start_process, config_dir: Path, scenario: Path, *overrides: str, params: str = "plant_two_dof.yaml"):
     argv = ["ros2", "run", "quarter_car_sim", "plant_node", "--ros-args",
-            "--params-file", str(config_dir / "plant" / params), "-p", f"scenario_file:={scenario}"]
+            "--params-file", str(config_dir / "nodes" / "plant" / params), "-p", f"scenario_file:={scenario}"]
     for item in overrides:
         argv += ["-p", item]
     return start_process(argv, name="plant_node")
@@ -251,7 +251,7 @@ def test_runtime_parameter_changes_are_validated(rclpy_context, start_process, c
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("backend, tables", [("mujoco", ""), ("two_dof", "config/plant/suspension_tables.yaml")])
+@pytest.mark.parametrize("backend, tables", [("mujoco", ""), ("two_dof", "config/vehicle/suspension_tables.yaml")])
 def test_lockstep_with_mujoco_and_with_tables(rclpy_context, start_process, config_dir, tmp_path, backend, tables):
     responder = Responder(rclpy_context)
     plant = start_plant(start_process, config_dir, scenario_file(tmp_path, 0.3), f"backend:={backend}",
@@ -382,7 +382,7 @@ def test_lockstep_waits_for_a_stalled_recorder_and_the_bag_loses_nothing(rclpy_c
 
     bag = tmp_path / "run.mcap"
     recorder = start_process(["ros2", "run", "suspension_control", "recorder", "--ros-args", "--params-file",
-                              str(config_dir / "recording" / "recorder.yaml"), "-p", f"output_path:={bag}",
+                              str(config_dir / "nodes" / "recording" / "recorder.yaml"), "-p", f"output_path:={bag}",
                               "-p", "stop_after_idle_s:=1.0"], name="recorder")
     responder = Responder(rclpy_context)
     plant = start_plant(start_process, config_dir, scenario_file(tmp_path, 4.0), "wait_for_subscribers:=2",

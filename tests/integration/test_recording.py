@@ -161,9 +161,9 @@ def same_values(decoded, published) -> bool:
 
 
 def recorder_cmd(bag: Path, *params: str) -> list[str]:
-    """The recorder with config/recording/recorder.yaml, on this session's topics unless overridden."""
+    """The recorder with config/nodes/recording/recorder.yaml, on this session's topics unless overridden."""
     argv = ["ros2", "run", "suspension_control", "recorder", "--ros-args", "--params-file",
-            str(REPO / "config/recording/recorder.yaml"), "-p", f"output_path:={bag}"]
+            str(REPO / "config/nodes/recording/recorder.yaml"), "-p", f"output_path:={bag}"]
     if not any(p.startswith("topics:=") for p in params):
         argv += ["-p", f"topics:={list(TOPICS)}"]
     for p in params:
@@ -331,7 +331,7 @@ def test_record_library_call_with_graph_discovered_types(tmp_path: Path, rclpy_c
 # -- a real lockstep run of the plant and controller nodes --------------------------------------
 def controller_cmd() -> list[str]:
     return ["ros2", "run", "suspension_control", "controller_node", "--ros-args",
-            "--params-file", str(REPO / "config/controller/lpv.yaml"), "-p", "mode:=lockstep",
+            "--params-file", str(REPO / "config/nodes/controller/lpv.yaml"), "-p", "mode:=lockstep",
             "-p", f"measurement_topic:={RUN_TOPICS[0]}", "-p", f"command_topic:={RUN_TOPICS[1]}",
             "-p", f"status_topic:={RUN_TOPICS[2]}"]
 
@@ -346,7 +346,7 @@ def lockstep_run(tmp_path: Path, start_process):
     recorder = start_process(recorder_cmd(bag, "stop_after_idle_s:=1.5", f"topics:={list(RUN_TOPICS)}",
                                           f"progress_topic:={progress}"), name="recorder")
     plant = start_process(["ros2", "run", "quarter_car_sim", "plant_node", "--ros-args",
-                           "--params-file", str(REPO / "config/plant/plant_two_dof.yaml"),
+                           "--params-file", str(REPO / "config/nodes/plant/plant_two_dof.yaml"),
                            "-p", f"scenario_file:={REPO / 'config/scenarios/bump.yaml'}",
                            "-p", f"measurement_topic:={RUN_TOPICS[0]}", "-p", f"command_topic:={RUN_TOPICS[1]}",
                            "-p", f"clock_topic:=/recording_test_{os.getpid()}/clock",
@@ -402,7 +402,7 @@ def check_analysis(lockstep_run, tmp_path: Path) -> None:
     assert 0.0 < kpis.peak_abs_deflection_m < 0.09 and kpis.wk_rms_accel_m_s2 > 0.0
     rho = result.runs[0].command_rho
     import yaml
-    params = yaml.safe_load((REPO / "config/controller/lpv.yaml").read_text())["controller_node"]["ros__parameters"]
+    params = yaml.safe_load((REPO / "config/nodes/controller/lpv.yaml").read_text())["controller_node"]["ros__parameters"]
     assert rho.max() == pytest.approx(params["rho_max"]) and rho.min() < 0.5 * params["rho_max"]  # scheduled on the bump
     assert (tmp_path / "analysis/report.md").exists() and (tmp_path / "analysis/time_series.png").exists()
 

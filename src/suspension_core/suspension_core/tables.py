@@ -2,7 +2,7 @@
 
 Both curves are tables referred to the wheel (forces and displacements at the wheel
 centre, vertical), relative to static equilibrium, loaded from a YAML file
-(``config/plant/suspension_tables.yaml``) with :func:`load_suspension_tables`.
+(``config/vehicle/suspension_tables.yaml``) with :func:`load_suspension_tables`.
 
 Sign convention (the one of the 2-DOF model, ``z_def = z_s - z_us``)::
 
@@ -264,7 +264,7 @@ def load_suspension_tables(path: str | Path) -> SuspensionTables:
     Parameters
     ----------
     path : str or Path
-        For example ``config/plant/suspension_tables.yaml``.
+        For example ``config/vehicle/suspension_tables.yaml``.
 
     Raises
     ------

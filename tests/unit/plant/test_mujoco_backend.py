@@ -19,8 +19,8 @@ from suspension_core.errors import ConfigError# noqa: E402
 from suspension_core.vehicle import VehicleParameters
 
 REPO = Path(__file__).resolve().parents[3]
-GEOMETRY = REPO / "config" / "plant" / "mujoco_geometry.yaml"
-TABLES = REPO / "config" / "plant" / "suspension_tables.yaml"
+GEOMETRY = REPO / "config" / "vehicle" / "mujoco_geometry.yaml"
+TABLES = REPO / "config" / "vehicle" / "suspension_tables.yaml"
 VEHICLE = VehicleParameters()
 
 

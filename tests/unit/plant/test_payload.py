@@ -22,7 +22,7 @@ G = CAR.gravity_m_s2
 BACKENDS = ["two_dof", pytest.param("mujoco", marks=pytest.mark.skipif(
     importlib.util.find_spec("mujoco") is None, reason="mujoco not installed"))]
 #: Static sag against the linear 2-DOF value m g / k: 2-DOF exact (RK4), MuJoCo within the
-#: linkage's effects (measured +0.23 % with config/plant/mujoco_geometry.yaml).
+#: linkage's effects (measured +0.23 % with config/vehicle/mujoco_geometry.yaml).
 SAG_TOLERANCE = {"two_dof": 0.005, "mujoco": 0.02}
 
 

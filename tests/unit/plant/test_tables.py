@@ -11,7 +11,7 @@ from suspension_core.tables import load_suspension_tables, scalar_curve
 from suspension_core.errors import ConfigError
 from suspension_core.vehicle import VehicleParameters
 
-SHIPPED = Path(__file__).resolve().parents[3] / "config" / "plant" / "suspension_tables.yaml"
+SHIPPED = Path(__file__).resolve().parents[3] / "config" / "vehicle" / "suspension_tables.yaml"
 
 
 @pytest.fixture

@@ -132,7 +132,7 @@ def test_tables_small_signal_matches_linear_and_large_signal_stiffens():
     tables = pytest.importorskip("suspension_core.tables")
     from pathlib import Path
 
-    path = Path(__file__).resolve().parents[3] / "config" / "plant" / "suspension_tables.yaml"
+    path = Path(__file__).resolve().parents[3] / "config" / "vehicle" / "suspension_tables.yaml"
     tab = tables.load_suspension_tables(path)
     small = StepRoad(time_s=0.2, height_m=-0.002)
     lin = run(make_backend("two_dof", CAR, small, passive_damper=True), 1500)
@@ -162,7 +162,7 @@ def test_fast_scalar_curve_equals_the_tables_interpolation():
 
     from quarter_car_sim.two_dof import ScalarCurve
 
-    tab = tables.load_suspension_tables(Path(__file__).resolve().parents[3] / "config" / "plant" / "suspension_tables.yaml")
+    tab = tables.load_suspension_tables(Path(__file__).resolve().parents[3] / "config" / "vehicle" / "suspension_tables.yaml")
     x = np.linspace(-0.3, 0.3, 6001)            # beyond both ends: linear extrapolation too
     spring = ScalarCurve(tab.spring_deflection_m, tab.spring_force_table_n)
     assert np.max(np.abs(np.array([spring(v) for v in x]) - tab.spring_force_n(x))) < 1e-9

@@ -16,7 +16,7 @@ STRATEGY_FILES = {"passive": PassiveStrategy, "skyhook": SkyhookStrategy, "lti_c
 
 
 def params_of(name: str) -> dict:
-    data = yaml.safe_load((REPO / "config" / "controller" / f"{name}.yaml").read_text())
+    data = yaml.safe_load((REPO / "config" / "nodes" / "controller" / f"{name}.yaml").read_text())
     return data["controller_node"]["ros__parameters"]
 
 
@@ -74,7 +74,7 @@ def test_corrupt_controller_file_names_file_and_field(tmp_path: Path) -> None:
 def test_passive_table_reproduces_the_damper_curve() -> None:
     from suspension_core.tables import load_suspension_tables
     setup = build_controller({"strategy": "passive", "passive_damper": "table"}, base_dir=REPO)
-    tables = load_suspension_tables(REPO / "config" / "plant" / "suspension_tables.yaml")
+    tables = load_suspension_tables(REPO / "config" / "vehicle" / "suspension_tables.yaml")
     for rate in (-1.2, -0.3, 0.0, 0.12, 0.8):
         assert setup.strategy.compute(0.0, rate, 0.0) == pytest.approx(-tables.damper_force_n(rate))
     assert setup.strategy.compute(0.0, 0.4, 0.0) > -1500.0 * 0.4  # rebound above the knee: softer than c

@@ -73,7 +73,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Print the consistency tables (markdown)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--vehicle", type=Path, default=None, help="vehicle YAML (default: the Renault Scenic)")
-    parser.add_argument("--geometry", type=Path, default=None, help="geometry YAML (default: config/plant/...)")
+    parser.add_argument("--geometry", type=Path, default=None, help="geometry YAML (default: config/nodes/plant/...)")
     parser.add_argument("--figure", type=Path, default=None, help="write the -4 cm step figure (PNG) here")
     args = parser.parse_args(argv)
     vehicle = load_vehicle(args.vehicle) if args.vehicle else VehicleParameters()

@@ -69,12 +69,12 @@ _TABLE_POINTS = 6001
 
 
 def default_geometry_file() -> Path:
-    """``config/plant/mujoco_geometry.yaml``: from the current folder or ``$SUSPENSION_ROOT``
+    """``config/vehicle/mujoco_geometry.yaml``: from the current folder or ``$SUSPENSION_ROOT``
     (:func:`suspension_core.paths.resolve_path`), else from the source tree of this module."""
     from suspension_core.errors import ConfigError
     from suspension_core.paths import resolve_path
 
-    relative = Path("config") / "plant" / "mujoco_geometry.yaml"
+    relative = Path("config") / "vehicle" / "mujoco_geometry.yaml"
     try:
         return resolve_path(relative, field="geometry_file")
     except ConfigError:
@@ -94,7 +94,7 @@ def default_geometry_file() -> Path:
 
 @dataclass(frozen=True)
 class MujocoGeometry:
-    """Geometry and parameters of the multi-body model (``config/plant/mujoco_geometry.yaml``).
+    """Geometry and parameters of the multi-body model (``config/vehicle/mujoco_geometry.yaml``).
 
     Attributes
     ----------
@@ -207,7 +207,7 @@ class MujocoGeometry:
 
 
 def load_mujoco_geometry(path: str | Path | None = None) -> MujocoGeometry:
-    """Load :class:`MujocoGeometry` from a YAML file (default: ``config/plant/mujoco_geometry.yaml``).
+    """Load :class:`MujocoGeometry` from a YAML file (default: ``config/vehicle/mujoco_geometry.yaml``).
 
     Raises
     ------
@@ -478,7 +478,7 @@ class MujocoBackend:
         Add the damper ``F_c`` in parallel with the actuator (the passive car); by default
         the actuator replaces it, as in the 2-DOF backend.
     geometry_file : str, Path or None
-        Geometry YAML (default ``config/plant/mujoco_geometry.yaml``).
+        Geometry YAML (default ``config/vehicle/mujoco_geometry.yaml``).
     timestep_s : float or None
         Overrides the geometry's MuJoCo step (accuracy studies).
     payload : Payload or None

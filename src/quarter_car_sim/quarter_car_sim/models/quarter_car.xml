@@ -1,7 +1,7 @@
 <!-- Multi-body quarter car: sprung mass on a vertical guide, double-wishbone linkage,
      strut between body and lower arm, contact tire on a road driven as a mocap body.
      Template: the $$name placeholders are filled in by quarter_car_sim.models.mujoco_backend from
-     config/plant/mujoco_geometry.yaml and the vehicle file. Every geom is excluded from
+     config/vehicle/mujoco_geometry.yaml and the vehicle file. Every geom is excluded from
      automatic collisions; the tire-road contact is the explicit pair below, whose solref,
      solreffriction and solimp are calibrated after compilation (mass-normalized). -->
 <mujoco model="quarter_car_double_wishbone">

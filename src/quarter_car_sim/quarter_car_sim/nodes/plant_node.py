@@ -1,6 +1,6 @@
 """The plant node: steps a quarter-car backend and exchanges samples with a controller.
 
-``ros2 run quarter_car_sim plant_node --ros-args --params-file config/plant/plant_two_dof.yaml``
+``ros2 run quarter_car_sim plant_node --ros-args --params-file config/nodes/plant/plant_two_dof.yaml``
 
 Publishes ``PlantMeasurement`` and ``/clock`` every 1 ms of simulation time, subscribes to
 ``ForceCommand`` and applies it through the actuator model (bound, lag, fail-safe).
@@ -82,7 +82,7 @@ PARAMETERS = {
     "vehicle_file": ("config/vehicle/renault_scenic.yaml", "Vehicle YAML file (relative: cwd, then $SUSPENSION_ROOT)", None, True),
     "scenario_file": ("config/scenarios/step_reference.yaml", "Scenario YAML file: road, duration, payload", None, True),
     "tables": ("", "Nonlinear spring/damper table file; empty: linear spring", None, True),
-    "geometry_file": ("config/plant/mujoco_geometry.yaml",
+    "geometry_file": ("config/vehicle/mujoco_geometry.yaml",
                       "MuJoCo backend: suspension geometry YAML (ignored by two_dof)", None, True),
     "pacing": ("lockstep", "lockstep (deterministic, as fast as the controller) | realtime (wall clock)", None, True),
     "lockstep_timeout_s": (0.5, "Lockstep: wait this long for the answer to a step, then count a timeout [s]; "

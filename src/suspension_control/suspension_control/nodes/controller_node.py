@@ -1,6 +1,6 @@
 """controller_node: the suspension controller (passive, skyhook, LTI or LPV H-infinity).
 
-    controller_node --ros-args --params-file config/controller/lpv.yaml
+    controller_node --ros-args --params-file config/nodes/controller/lpv.yaml
 
 Subscribes to PlantMeasurement, publishes ForceCommand and ControllerStatus (topics
 and QoS: docs/interfaces.md). The numerical work is in ``suspension_control.runtime``;

@@ -1,7 +1,7 @@
 """Recorder node: raw (CDR) subscriptions of chosen topics written to an MCAP bag.
 
 ``ros2 run suspension_control recorder --ros-args -p output_path:=run.mcap`` records the
-measurement, command and status topics (config/recording/recorder.yaml) as rosbag2
+measurement, command and status topics (config/nodes/recording/recorder.yaml) as rosbag2
 would: the bag opens in ``ros2 bag``, Foxglove and rosbags. It stops on Ctrl-C, SIGTERM,
 or after ``stop_after_idle_s`` without messages, and prints the messages per topic.
 :func:`record` does the same from Python. The file is written in place under its final
@@ -78,7 +78,7 @@ def qos_from_rclpy(profile: Any) -> QosProfile:
 
 
 class RecorderNode(Node):
-    """Record topics to an MCAP bag. Parameters: see config/recording/recorder.yaml."""
+    """Record topics to an MCAP bag. Parameters: see config/nodes/recording/recorder.yaml."""
 
     def __init__(self, node_name: str = "recorder", **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)

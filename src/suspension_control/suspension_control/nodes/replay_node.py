@@ -59,7 +59,7 @@ class ReplaySummary:
 
 
 class ReplayNode(Node):
-    """Publishers for a bag's topics; :meth:`play` sends the messages. Parameters: config/recording/replay.yaml."""
+    """Publishers for a bag's topics; :meth:`play` sends the messages. Parameters: config/nodes/recording/replay.yaml."""
 
     def __init__(self, node_name: str = "replay", **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)

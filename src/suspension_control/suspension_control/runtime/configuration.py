@@ -121,7 +121,7 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec("passive_damper", "linear", "Passive strategy: linear damper or the nonlinear damper table",
                   choices=("linear", "table")),
     ParameterSpec("passive_damping_n_s_m", 1500.0, "Passive strategy, linear: damping c [N s/m]", 0.0, 1e5),
-    ParameterSpec("damper_table_file", "config/plant/suspension_tables.yaml",
+    ParameterSpec("damper_table_file", "config/vehicle/suspension_tables.yaml",
                   "Passive strategy, table: suspension tables YAML (its damper curve is used)"),
     ParameterSpec("skyhook_file", "config/controllers/skyhook.yaml", "Skyhook strategy: tuned parameters (YAML)"),
     ParameterSpec("velocity_estimator_time_constant_s", 1.0, "Skyhook: time constant of the leaky integrator "

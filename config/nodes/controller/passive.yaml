@@ -1,11 +1,11 @@
 # Passive reference: the actuator reproduces the reference damper, u = -F_c(z_def').
-# controller_node --ros-args --params-file config/controller/passive.yaml
+# controller_node --ros-args --params-file config/nodes/controller/passive.yaml
 controller_node:
   ros__parameters:
     strategy: passive
     passive_damper: linear          # linear (c below) or table (damper curve of damper_table_file)
     passive_damping_n_s_m: 1500.0
-    damper_table_file: config/plant/suspension_tables.yaml
+    damper_table_file: config/vehicle/suspension_tables.yaml
     vehicle_file: config/vehicle/renault_scenic.yaml
     mode: realtime                  # realtime (own 1 kHz loop) or lockstep (one update per measurement)
     sample_time_s: 0.001

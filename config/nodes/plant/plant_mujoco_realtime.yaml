@@ -1,13 +1,13 @@
-# Plant node parameters: two_dof backend, realtime pacing (docs/plant.md).
-#   ros2 run quarter_car_sim plant_node --ros-args --params-file config/plant/plant_two_dof_realtime.yaml
+# Plant node parameters: mujoco backend, realtime pacing (docs/plant.md).
+#   ros2 run quarter_car_sim plant_node --ros-args --params-file config/nodes/plant/plant_mujoco_realtime.yaml
 # Paths are relative to the repository root (or the current directory).
 plant_node:
   ros__parameters:
-    backend: two_dof                      # two_dof | mujoco
+    backend: mujoco                      # two_dof | mujoco
     vehicle_file: config/vehicle/renault_scenic.yaml
     scenario_file: config/scenarios/step_reference.yaml
-    tables: ""                         # e.g. config/plant/suspension_tables.yaml; "": linear spring
-    geometry_file: config/plant/mujoco_geometry.yaml  # mujoco backend only
+    tables: ""                         # e.g. config/vehicle/suspension_tables.yaml; "": linear spring
+    geometry_file: config/vehicle/mujoco_geometry.yaml  # mujoco backend only
     pacing: realtime                  # lockstep | realtime
     lockstep_timeout_s: 0.5            # lockstep: wait for each answer this long, then count a timeout
     controller_loss_timeout_s: 1.0     # lockstep: no answer this long = controller lost
