@@ -25,6 +25,7 @@ import yaml
 
 from suspension_core.discretize import METHODS, discretize, sampled_loop, spectral_radius
 from suspension_core.errors import ConfigError
+from suspension_core.fields import finite_number
 from suspension_core.linear_models import CONTROLLER_INPUTS, controller_loop, measured_rows, quarter_car
 from suspension_core.polytope import polytope_weights, vertex_coordinates
 from suspension_core.state_space import StateSpace
@@ -328,9 +329,10 @@ def _require(data: Mapping[str, Any], key: str, path: Path, prefix: str = "") ->
 
 
 def _number(value: Any, path: Path, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ControllerFileError(path, name, f"expected a finite number, got {value!r}")
-    return float(value)
+    try:
+        return finite_number(value, path, name)
+    except ConfigError as exc:
+        raise ControllerFileError(path, name, exc.problem) from None
 
 
 def _matrix(value: Any, path: Path, name: str) -> np.ndarray:

@@ -14,6 +14,25 @@ from suspension_core.errors import ConfigError
 REQUIRED = object()
 
 
+def finite_number(value: Any, source: str | Path, field: str, *, minimum: float | None = None,
+                  positive: bool = False, maximum: float | None = None) -> float:
+    """``value`` as a float, or :class:`ConfigError` naming ``source`` and ``field``.
+
+    Refused: booleans, non-numbers, NaN and infinities, and values outside the bounds
+    (``positive``: > 0; ``minimum``/``maximum``: inclusive).
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ConfigError(source, field, f"expected a finite number, got {value!r}")
+    value = float(value)
+    if positive and value <= 0.0:
+        raise ConfigError(source, field, f"must be > 0, got {value}")
+    if minimum is not None and value < minimum:
+        raise ConfigError(source, field, f"must be >= {minimum}, got {value}")
+    if maximum is not None and value > maximum:
+        raise ConfigError(source, field, f"must be <= {maximum}, got {value}")
+    return value
+
+
 class MappingFields:
     """Typed access to a mapping's fields with errors naming file and field."""
 
@@ -33,18 +52,8 @@ class MappingFields:
 
     def number(self, name: str, default: Any = REQUIRED, *, minimum: float | None = None,
                positive: bool = False, maximum: float | None = None) -> float:
-        value = self._get(name, default)
-        field = f"{self.prefix}.{name}"
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise ConfigError(self.source, field, f"expected a finite number, got {value!r}")
-        value = float(value)
-        if positive and value <= 0.0:
-            raise ConfigError(self.source, field, f"must be > 0, got {value}")
-        if minimum is not None and value < minimum:
-            raise ConfigError(self.source, field, f"must be >= {minimum}, got {value}")
-        if maximum is not None and value > maximum:
-            raise ConfigError(self.source, field, f"must be <= {maximum}, got {value}")
-        return value
+        return finite_number(self._get(name, default), self.source, f"{self.prefix}.{name}", minimum=minimum,
+                             positive=positive, maximum=maximum)
 
     def integer(self, name: str, default: Any = REQUIRED, *, minimum: int | None = None) -> int:
         value = self._get(name, default)

@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from suspension_core.errors import ConfigError
+from suspension_core.fields import finite_number
 from suspension_core.vehicle import VehicleParameters
 from suspension_core.yaml_io import load_yaml_file
 
@@ -210,7 +211,7 @@ class SuspensionTables:
         for field in ("travel_min_m", "travel_max_m"):
             if field not in data:
                 raise ConfigError(source, f"{_TOP_KEY}.{field}", "missing")
-            bounds[field] = _finite_number(data[field], f"{_TOP_KEY}.{field}", source)
+            bounds[field] = finite_number(data[field], source, f"{_TOP_KEY}.{field}")
         if not bounds["travel_min_m"] < 0.0 < bounds["travel_max_m"]:
             raise ConfigError(source, f"{_TOP_KEY}.travel_min_m",
                               f"travel bounds must satisfy travel_min_m < 0 < travel_max_m, got "
@@ -223,12 +224,6 @@ class SuspensionTables:
                    damper_force_table_n=f_c, travel_min_m=bounds["travel_min_m"],
                    travel_max_m=bounds["travel_max_m"], name=str(data.get("name", "suspension_tables")),
                    source=str(source))
-
-
-def _finite_number(value: Any, field: str, source: str | Path) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
-        raise ConfigError(source, field, f"expected a finite number, got {value!r}")
-    return float(value)
 
 
 def _read_curve(data: Mapping[str, Any], key: str, x_name: str,
@@ -246,7 +241,7 @@ def _read_curve(data: Mapping[str, Any], key: str, x_name: str,
         values = block.get(name)
         if not isinstance(values, list) or len(values) < 2:
             raise ConfigError(source, field, "expected a list of at least 2 numbers")
-        arrays.append(np.array([_finite_number(v, f"{field}[{i}]", source) for i, v in enumerate(values)]))
+        arrays.append(np.array([finite_number(v, source, f"{field}[{i}]") for i, v in enumerate(values)]))
     x, f = arrays
     if len(x) != len(f):
         raise ConfigError(source, f"{_TOP_KEY}.{key}.force_n",

@@ -5,12 +5,12 @@ controller design and the controller runtime (``suspension_control``). Plain Pyt
 """
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Mapping
 
 from suspension_core.errors import ConfigError
+from suspension_core.fields import finite_number
 from suspension_core.yaml_io import load_yaml_file
 
 
@@ -63,9 +63,7 @@ class VehicleParameters:
             if name == "name":
                 values[name] = str(value)
                 continue
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise ConfigError(source, f"vehicle.{name}", f"expected a finite number, got {value!r}")
-            values[name] = float(value)
+            values[name] = finite_number(value, source, f"vehicle.{name}")
         params = cls(**values)
         for name in ("sprung_mass_kg", "unsprung_mass_kg", "spring_stiffness_n_m", "damping_n_s_m",
                      "tire_stiffness_n_m", "gravity_m_s2"):
