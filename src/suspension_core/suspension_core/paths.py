@@ -11,6 +11,18 @@ from pathlib import Path
 
 from suspension_core.errors import ConfigError
 
+#: The environment variable naming the repository root (``ros2_ws/env.sh`` sets it).
+ROOT_VARIABLE = "SUSPENSION_ROOT"
+
+
+def repository_root() -> Path:
+    """The repository root: ``$SUSPENSION_ROOT`` when set, else the current folder.
+
+    The base of the paths in the shipped parameter files (``config/...``); a file named
+    relative to it resolves the same from any working folder once ``ros2_ws/env.sh`` is sourced.
+    """
+    return Path(os.environ.get(ROOT_VARIABLE) or os.getcwd())
+
 
 def resolve_path(path: str | Path, base_dirs: "list[Path] | tuple[Path, ...]" = (), *,
                  source: str | Path = "<parameters>", field: str = "path") -> Path:
@@ -31,9 +43,7 @@ def resolve_path(path: str | Path, base_dirs: "list[Path] | tuple[Path, ...]" = 
         if candidate.exists():
             return candidate
         raise ConfigError(source, field, f"file not found: {candidate}")
-    roots = [Path(d) for d in base_dirs] + [Path.cwd()]
-    if os.environ.get("SUSPENSION_ROOT"):
-        roots.append(Path(os.environ["SUSPENSION_ROOT"]))
+    roots = [Path(d) for d in base_dirs] + [Path.cwd(), repository_root()]
     tried: list[str] = []
     for root in roots:
         if str(root) in tried:
