@@ -1,4 +1,4 @@
-"""Linear 2-DOF quarter-car models and the closed loops built from them (method.md Section 1).
+"""Linear 2-DOF quarter-car models and the closed loops built from them (docs/method.md Section 1).
 
 State of every plant model here: ``x_p = [z_s, z_s', z_us, z_us']`` (SI: m, m/s),
 z positive upward, deflection ``z_def = z_s - z_us``. The road height ``z_r`` enters

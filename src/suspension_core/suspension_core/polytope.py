@@ -1,4 +1,4 @@
-"""Polytopic interpolation weights (method.md Section 4).
+"""Polytopic interpolation weights (docs/method.md Section 4).
 
 Vertex order, shared with the vertex-controller file: vertex ``i`` sits at
 ``bounds[j, 0]`` when bit ``j`` of ``i`` is 0 and at ``bounds[j, 1]`` when it is 1.
