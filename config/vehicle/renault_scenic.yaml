@@ -1,5 +1,5 @@
 # Renault Scenic quarter car, linearized parameters identified on the real car
-# (docs/method: Poussot-Vassal, Sename, Dugard et al.). SI units.
+# (docs/method.md Section 1, after Poussot-Vassal, Sename, Dugard et al.). SI units.
 vehicle:
   name: renault_scenic
   sprung_mass_kg: 315.0          # m_s, a quarter of the chassis
