@@ -2,33 +2,37 @@
 
 A design file names the vehicle, the weights with their unit convention, either a fixed
 (rho1, rho2) (LTI design) or a scheduling box (polytopic LPV design), the synthesis
-options and the discretization. In a scheduling box each rho is a scheduling parameter,
-a number, ``1 - rho1``, or, with a single scheduling parameter p (any name, e.g.
-``theta``), linear in it: ``{at_min: a, at_max: b}`` is a at p = min and b at p = max.
-Only the weight output gains depend on (rho1, rho2) and they are linear in rho, so the
-generalized plant stays affine in p and the vertex design covers every p in between. :func:`synthesize_design` turns it into a verified
-:class:`~.controller_file.VertexControllerSet`. Plain Python, no ROS.
+options and the discretization; each block is read by a function of its own, through the
+project's field validator (:class:`suspension_core.fields.MappingFields`). In a
+scheduling box each rho is a scheduling parameter, a number, ``1 - rho1``, or, with a
+single scheduling parameter p (any name, e.g. ``theta``), linear in it:
+``{at_min: a, at_max: b}`` is a at p = min and b at p = max. Only the weight output gains
+depend on (rho1, rho2) and they are linear in rho, so the generalized plant stays affine
+in p and the vertex design covers every p in between (`docs/method.md` Sections 3 and 4).
+:func:`synthesize_design` turns it into a verified
+:class:`~suspension_core.controller_file.VertexControllerSet`. Plain Python, no ROS.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
 
+from suspension_core.controller_file import ControllerVertex, VertexControllerSet, design_hash
+from suspension_core.discretize import METHODS, discretize
 from suspension_core.errors import ConfigError
+from suspension_core.fields import MappingFields, finite_number
+from suspension_core.linear_models import controller_loop
+from suspension_core.paths import resolve_path
+from suspension_core.polytope import polytope_weights, vertex_coordinates
+from suspension_core.state_space import StateSpace
 from suspension_core.vehicle import VehicleParameters, load_vehicle
 from suspension_core.yaml_io import load_yaml_file
 
-from suspension_core.controller_file import ControllerVertex, VertexControllerSet, design_hash
-from suspension_core.state_space import StateSpace
-from suspension_core.discretize import METHODS, discretize
 from .interpolated import output_blend_vertices, require_stable_ends, verify_interpolated
 from .lmi import LEVELS, SynthesisError, SynthesisResult, synthesize_lti, synthesize_polytopic
-from suspension_core.linear_models import controller_loop
-from suspension_core.polytope import polytope_weights, vertex_coordinates
 from .static_load import MIN_STATIC_STIFFNESS_FRACTION, static_stiffness_n_m
 from .weights import SensorModel, WeightParameters, generalized_plant, implemented_controller
 
@@ -41,6 +45,9 @@ LINEAR_KEYS: tuple[str, str] = ("at_min", "at_max")
 #: (``polytopic``), or an LTI design per vertex, blended by outputs and verified
 #: (``interpolated``, :mod:`.interpolated`).
 LPV_METHODS: tuple[str, ...] = ("polytopic", "interpolated")
+#: The fields of a design file's ``design:`` mapping.
+DESIGN_FIELDS: tuple[str, ...] = ("name", "vehicle_file", "rho", "scheduling", "weights", "measurement", "synthesis",
+                                  "discretization", "output")
 
 
 @dataclass(frozen=True)
@@ -117,19 +124,11 @@ class DesignSpec:
         return meta
 
 
-def _number(data: Mapping, key: str, source: str, prefix: str, default: float | None = None) -> float:
-    if key not in data:
-        if default is None:
-            raise ConfigError(source, prefix + key, "missing")
-        return default
-    value = data[key]
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ConfigError(source, prefix + key, f"expected a finite number, got {value!r}")
-    return float(value)
-
-
 def load_design(path: str | Path) -> DesignSpec:
     """Load and validate a design file.
+
+    Input paths (``vehicle_file``) follow the one path policy (:func:`suspension_core.paths.resolve_path`,
+    the design file's folder first); ``output`` is written relative to the design file's folder.
 
     Raises
     ------
@@ -142,126 +141,164 @@ def load_design(path: str | Path) -> DesignSpec:
     data = load_yaml_file(path)
     if not isinstance(data, Mapping) or not isinstance(data.get("design"), Mapping):
         raise ConfigError(source, "design", "missing top-level 'design:' mapping")
-    d = data["design"]
-    known = {"name", "vehicle_file", "rho", "scheduling", "weights", "measurement", "synthesis", "discretization",
-             "output"}
-    unknown = sorted(set(d) - known)
-    if unknown:
-        raise ConfigError(source, f"design.{unknown[0]}", f"unknown field (known: {', '.join(sorted(known))})")
-    name = d.get("name")
-    if not isinstance(name, str) or not name:
-        raise ConfigError(source, "design.name", "expected a non-empty string")
-    vehicle_file = d.get("vehicle_file")
-    if not isinstance(vehicle_file, str):
-        raise ConfigError(source, "design.vehicle_file", "expected a path (relative to the design file)")
-    vehicle = load_vehicle((path.parent / vehicle_file).resolve())
-    weights = WeightParameters.from_mapping(d.get("weights", {}), source=source, prefix="design.weights")
-    sensors = SensorModel.from_mapping(d.get("measurement", {}) or {}, source=source, prefix="design.measurement")
-    lpv_method = "polytopic"
-    parameters: dict[str, tuple[float, float]] = {}
+    design = MappingFields(data["design"], source, "design")
+    # Unknown fields first: a misspelt block is named as such, not reported as a missing one.
+    design.used.update(DESIGN_FIELDS)
+    design.finish()
+    name = design.string("name")
+    vehicle = load_vehicle(resolve_path(_path_field(design, "vehicle_file"), [path.parent], source=source,
+                                        field="design.vehicle_file"))
+    weights = WeightParameters.from_mapping(_block(design, "weights"), source=source, prefix="design.weights")
+    sensors = SensorModel.from_mapping(_block(design, "measurement"), source=source, prefix="design.measurement")
+    scheduling = _load_scheduling(design)
+    gamma_relaxation, levels = _load_synthesis(_block(design, "synthesis"), source)
+    sample_time_s, discretization = _load_discretization(_block(design, "discretization"), source)
+    output = _path_field(design, "output", required=False)
+    return DesignSpec(name=name, vehicle=vehicle, weights=weights, parameters=scheduling.parameters,
+                      fixed=scheduling.fixed, gamma_relaxation=gamma_relaxation, sample_time_s=sample_time_s,
+                      discretization=discretization, output=(path.parent / output).resolve() if output else None,
+                      source=source, c0_n_s_per_m=vehicle.damping_n_s_m, linear=scheduling.linear,
+                      sensors=sensors, lpv_method=scheduling.method, levels=levels)
+
+
+def _block(design: MappingFields, name: str) -> Any:
+    """The sub-mapping ``design.<name>`` as written (``{}`` when absent or null: every field at its default)."""
+    value = design.data.get(name)
+    return {} if value is None else value
+
+
+def _path_field(design: MappingFields, name: str, required: bool = True) -> str | None:
+    """The path ``design.<name>`` as written; an optional one absent or empty is None."""
+    value = design.data.get(name)
+    if value is None and not required:
+        return None
+    if not isinstance(value, str) or (required and not value):
+        raise ConfigError(design.source, f"design.{name}", "expected a path (relative to the design file)")
+    return value or None
+
+
+@dataclass(frozen=True)
+class _Scheduling:
+    """How (rho1, rho2) is given: the fields of :class:`DesignSpec` of the same names (``method`` is ``lpv_method``)."""
+
+    parameters: dict
+    fixed: dict
+    linear: dict
+    method: str = "polytopic"
+
+
+def _load_scheduling(design: MappingFields) -> _Scheduling:
+    """``design.rho`` (an LTI design) or ``design.scheduling`` (an LPV design), exactly one of them."""
+    source = design.source
+    given = [key for key in ("rho", "scheduling") if design.data.get(key) is not None]
+    if len(given) != 1:
+        raise ConfigError(source, "design.rho", "give exactly one of 'rho' (LTI design) or 'scheduling' (LPV design)")
+    if given == ["rho"]:
+        return _Scheduling(parameters={}, fixed=_load_fixed_rho(design.data["rho"], source), linear={})
+    return _load_scheduling_box(design.data["scheduling"], source)
+
+
+def _positive_rho(value: float, source: str, field: str) -> float:
+    """``value`` of a rho, refused unless > 0 (a zero weight makes the problem singular)."""
+    if not value > 0.0:
+        raise ConfigError(source, field, f"must be > 0 (a zero weight makes the problem singular), got {value}")
+    return value
+
+
+def _load_fixed_rho(data: Any, source: str) -> dict[str, float]:
+    """``design.rho``: ``{rho1: <number>, rho2: <number>}``, both > 0."""
+    rho = MappingFields(data, source, "design.rho")
+    fixed = {key: _positive_rho(rho.number(key), source, f"design.rho.{key}") for key in RHO_NAMES}
+    rho.finish()
+    return fixed
+
+
+def _load_scheduling_box(data: Any, source: str) -> _Scheduling:
+    """``design.scheduling``: the scheduling parameters and how rho1 and rho2 follow them."""
+    sched = MappingFields(data, source, "design.scheduling")
+    method = sched.choice("method", LPV_METHODS, "polytopic")
+    sched.used.add("parameters")
+    box = sched.data.get("parameters")
+    if not isinstance(box, Mapping) or not box:
+        raise ConfigError(source, "design.scheduling.parameters", "expected a mapping {rho1: [min, max], ...}")
+    parameters = {key: _parameter_bounds(key, bounds, len(box), source) for key, bounds in box.items()}
     fixed: dict[str, Any] = {}
     linear: dict[str, tuple[float, float]] = {}
-    if ("rho" in d) == ("scheduling" in d):
-        raise ConfigError(source, "design.rho", "give exactly one of 'rho' (LTI design) or 'scheduling' (LPV design)")
-    if "rho" in d:
-        rho = d["rho"]
-        if not isinstance(rho, Mapping) or set(rho) != set(RHO_NAMES):
-            raise ConfigError(source, "design.rho", "expected {rho1: <number>, rho2: <number>}")
-        for key in RHO_NAMES:
-            fixed[key] = _number(rho, key, source, "design.rho.")
-    else:
-        sched = d["scheduling"]
-        if not isinstance(sched, Mapping) or not isinstance(sched.get("parameters"), Mapping) or not sched["parameters"]:
-            raise ConfigError(source, "design.scheduling.parameters", "expected a mapping {rho1: [min, max], ...}")
-        unknown = sorted(set(sched) - {"parameters", "method", *RHO_NAMES})
-        if unknown:
-            raise ConfigError(source, f"design.scheduling.{unknown[0]}", "unknown field")
-        lpv_method = sched.get("method", "polytopic")
-        if lpv_method not in LPV_METHODS:
-            raise ConfigError(source, "design.scheduling.method",
-                              f"unknown method {lpv_method!r} (known: {', '.join(LPV_METHODS)})")
-
-        sched_params = sched["parameters"]
-        for key, bounds in sched_params.items():
-            where = f"design.scheduling.parameters.{key}"
-            if not isinstance(key, str) or not key.isidentifier():
-                raise ConfigError(source, where, "expected a parameter name (rho1, rho2, or a name such as theta)")
-            if key not in RHO_NAMES and len(sched_params) != 1:
-                raise ConfigError(source, where, f"a parameter other than {', '.join(RHO_NAMES)} must be the only "
-                                                 "scheduling parameter (rho1 and rho2 are linear in it)")
-            if (not isinstance(bounds, list) or len(bounds) != 2
-                    or any(isinstance(b, bool) or not isinstance(b, (int, float)) or not math.isfinite(b) for b in bounds)):
-                raise ConfigError(source, where, "expected [min, max] (finite numbers)")
-            if key in RHO_NAMES and not 0.0 < bounds[0] < bounds[1]:
-                raise ConfigError(source, where, f"expected 0 < min < max, got {bounds}")
-            if not bounds[0] < bounds[1]:
-                raise ConfigError(source, where, f"expected min < max, got {bounds}")
-            parameters[key] = (float(bounds[0]), float(bounds[1]))
-        for key in RHO_NAMES:
-            if key in parameters:
-                if key in sched:
-                    raise ConfigError(source, f"design.scheduling.{key}", "is a scheduling parameter already")
-                continue
-            rule = sched.get(key)
-            where = f"design.scheduling.{key}"
-            if rule == COMPLEMENT and key == "rho2" and "rho1" in parameters:
-                fixed[key] = COMPLEMENT
-            elif isinstance(rule, (int, float)) and not isinstance(rule, bool) and math.isfinite(rule):
-                fixed[key] = float(rule)
-            elif isinstance(rule, Mapping):
-                if len(parameters) != 1:
-                    raise ConfigError(source, where, "a linear map needs exactly one scheduling parameter")
-                extra = sorted(set(rule) - set(LINEAR_KEYS), key=str)
-                if extra:
-                    raise ConfigError(source, f"{where}.{extra[0]}",
-                                      f"unknown field (known: {', '.join(LINEAR_KEYS)})")
-                ends = tuple(_number(rule, end, source, where + ".") for end in LINEAR_KEYS)
-                for end, value in zip(LINEAR_KEYS, ends):
-                    if not value > 0.0:
-                        raise ConfigError(source, f"{where}.{end}",
-                                          f"must be > 0 (a zero weight makes the problem singular), got {value}")
-                linear[key] = ends
-            else:
-                raise ConfigError(source, where,
-                                  f"expected a number, {{at_min: <number>, at_max: <number>}} (linear in the "
-                                  f"scheduling parameter) or '{COMPLEMENT}' (rho2 only, with rho1 scheduled), "
-                                  f"got {rule!r}")
-        unused = [key for key in parameters if key not in RHO_NAMES and not linear]
-        if unused:
-            raise ConfigError(source, f"design.scheduling.parameters.{unused[0]}",
-                              "enters neither rho1 nor rho2: give rho1 and/or rho2 as {at_min, at_max}")
-    for key, value in fixed.items():
-        if isinstance(value, float) and not value > 0.0:
-            raise ConfigError(source, f"design.rho.{key}", f"must be > 0 (a zero weight makes the problem singular), got {value}")
+    for key in RHO_NAMES:
+        sched.used.add(key)
+        rule = sched.data.get(key)
+        where = f"design.scheduling.{key}"
+        if key in parameters:
+            if rule is not None:
+                raise ConfigError(source, where, "is a scheduling parameter already")
+        elif rule == COMPLEMENT and key == "rho2" and "rho1" in parameters:
+            fixed[key] = COMPLEMENT
+        elif isinstance(rule, (int, float)) and not isinstance(rule, bool):
+            fixed[key] = _positive_rho(finite_number(rule, source, where), source, where)
+        elif isinstance(rule, Mapping):
+            linear[key] = _linear_rho(rule, len(parameters), source, where)
+        else:
+            raise ConfigError(source, where,
+                              f"expected a number, {{at_min: <number>, at_max: <number>}} (linear in the "
+                              f"scheduling parameter) or '{COMPLEMENT}' (rho2 only, with rho1 scheduled), "
+                              f"got {rule!r}")
+    sched.finish()
+    unused = [key for key in parameters if key not in RHO_NAMES and not linear]
+    if unused:
+        raise ConfigError(source, f"design.scheduling.parameters.{unused[0]}",
+                          "enters neither rho1 nor rho2: give rho1 and/or rho2 as {at_min, at_max}")
     if fixed.get("rho2") == COMPLEMENT and not parameters["rho1"][1] < 1.0:
         raise ConfigError(source, "design.scheduling.parameters.rho1",
                           "with rho2 = 1 - rho1 the upper bound must be < 1 (rho2 must stay > 0)")
-    synthesis = d.get("synthesis", {}) or {}
-    if not isinstance(synthesis, Mapping) or set(synthesis) - {"gamma_relaxation", "levels"}:
-        raise ConfigError(source, "design.synthesis", "expected a mapping {gamma_relaxation, levels}")
-    levels = synthesis.get("levels", "common")
-    if levels not in LEVELS:
-        raise ConfigError(source, "design.synthesis.levels", f"unknown levels {levels!r} (known: {', '.join(LEVELS)})")
-    relax = _number(synthesis, "gamma_relaxation", source, "design.synthesis.", 0.0)
-    if not 0.0 <= relax <= 1.0:
-        raise ConfigError(source, "design.synthesis.gamma_relaxation", f"expected 0 <= value <= 1, got {relax}")
-    disc = d.get("discretization", {}) or {}
-    if not isinstance(disc, Mapping) or set(disc) - {"sample_time_s", "method"}:
-        raise ConfigError(source, "design.discretization", "expected a mapping {sample_time_s, method}")
-    sample_time = _number(disc, "sample_time_s", source, "design.discretization.", 1e-3)
-    if not sample_time > 0.0:
-        raise ConfigError(source, "design.discretization.sample_time_s", f"must be > 0, got {sample_time}")
-    method = disc.get("method", "tustin")
-    if method not in METHODS:
-        raise ConfigError(source, "design.discretization.method", f"unknown method {method!r} (known: {', '.join(METHODS)})")
-    output = d.get("output")
-    if output is not None and not isinstance(output, str):
-        raise ConfigError(source, "design.output", "expected a path (relative to the design file)")
-    return DesignSpec(name=name, vehicle=vehicle, weights=weights, parameters=parameters, fixed=fixed,
-                      gamma_relaxation=relax, sample_time_s=sample_time, discretization=method,
-                      output=(path.parent / output).resolve() if output else None, source=source,
-                      c0_n_s_per_m=vehicle.damping_n_s_m, linear=linear, sensors=sensors, lpv_method=lpv_method,
-                      levels=levels)
+    return _Scheduling(parameters=parameters, fixed=fixed, linear=linear, method=method)
+
+
+def _parameter_bounds(key: Any, bounds: Any, count: int, source: str) -> tuple[float, float]:
+    """``design.scheduling.parameters.<key>``: ``[min, max]`` of one scheduling parameter."""
+    where = f"design.scheduling.parameters.{key}"
+    if not isinstance(key, str) or not key.isidentifier():
+        raise ConfigError(source, where, "expected a parameter name (rho1, rho2, or a name such as theta)")
+    if key not in RHO_NAMES and count != 1:
+        raise ConfigError(source, where, f"a parameter other than {', '.join(RHO_NAMES)} must be the only "
+                                         "scheduling parameter (rho1 and rho2 are linear in it)")
+    if not isinstance(bounds, list) or len(bounds) != 2:
+        raise ConfigError(source, where, "expected [min, max] (finite numbers)")
+    low, high = (finite_number(bound, source, where) for bound in bounds)
+    if key in RHO_NAMES and not 0.0 < low < high:
+        raise ConfigError(source, where, f"expected 0 < min < max, got {bounds}")
+    if not low < high:
+        raise ConfigError(source, where, f"expected min < max, got {bounds}")
+    return low, high
+
+
+def _linear_rho(data: Mapping, n_parameters: int, source: str, where: str) -> tuple[float, float]:
+    """``{at_min: a, at_max: b}``: a rho linear in the single scheduling parameter, both ends > 0."""
+    if n_parameters != 1:
+        raise ConfigError(source, where, "a linear map needs exactly one scheduling parameter")
+    ends = MappingFields(data, source, where)
+    at_min, at_max = (_positive_rho(ends.number(end), source, f"{where}.{end}") for end in LINEAR_KEYS)
+    ends.finish()
+    return at_min, at_max
+
+
+def _load_synthesis(data: Any, source: str) -> tuple[float, str]:
+    """``design.synthesis``: ``(gamma_relaxation, levels)``."""
+    synthesis = MappingFields(data, source, "design.synthesis")
+    levels = synthesis.choice("levels", LEVELS, "common")
+    relaxation = synthesis.number("gamma_relaxation", 0.0)
+    if not 0.0 <= relaxation <= 1.0:  # the message of criterion --gamma-relaxation
+        raise ConfigError(source, "design.synthesis.gamma_relaxation", f"expected 0 <= value <= 1, got {relaxation}")
+    synthesis.finish()
+    return relaxation, levels
+
+
+def _load_discretization(data: Any, source: str) -> tuple[float, str]:
+    """``design.discretization``: ``(sample_time_s, method)``."""
+    discretization = MappingFields(data, source, "design.discretization")
+    sample_time_s = discretization.number("sample_time_s", 1e-3, positive=True)
+    method = discretization.choice("method", METHODS, "tustin")
+    discretization.finish()
+    return sample_time_s, method
 
 
 def synthesize_design(spec: DesignSpec) -> tuple[VertexControllerSet, SynthesisResult]:

@@ -15,15 +15,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field, replace
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
 from suspension_core.errors import ConfigError
-from suspension_core.vehicle import VehicleParameters
-
+from suspension_core.fields import MappingFields
 from suspension_core.linear_models import CONTROLLER_INPUTS, measured_rows, quarter_car
 from suspension_core.state_space import StateSpace
+from suspension_core.vehicle import VehicleParameters
 
 #: Units a weight value may be written in, with their size in SI.
 LENGTH_UNITS_M: dict[str, float] = {"m": 1.0, "cm": 1e-2, "mm": 1e-3}
@@ -52,6 +52,16 @@ class UnitConvention:
     @property
     def force_unit_n(self) -> float:
         return FORCE_UNITS_N[self.force_unit]
+
+    @classmethod
+    def from_mapping(cls, data: Any, source: str = "<mapping>", prefix: str = "weights.units") -> "UnitConvention":
+        """Validate and build from the ``units:`` block of the weights (absent fields: the defaults)."""
+        fields = MappingFields(data, source, prefix)
+        default = cls()
+        units = cls(length_unit=fields.choice("length_unit", tuple(LENGTH_UNITS_M), default.length_unit),
+                    force_unit=fields.choice("force_unit", tuple(FORCE_UNITS_N), default.force_unit))
+        fields.finish()
+        return units
 
 
 @dataclass(frozen=True)
@@ -85,8 +95,8 @@ class WeightParameters:
         return data
 
     @classmethod
-    def from_mapping(cls, data: Mapping[str, Any], source: str = "<mapping>", prefix: str = "weights") -> "WeightParameters":
-        """Validate and build from the ``weights:`` block of a design file.
+    def from_mapping(cls, data: Any, source: str = "<mapping>", prefix: str = "weights") -> "WeightParameters":
+        """Validate and build from the ``weights:`` block of a design file (absent fields: the defaults).
 
         Raises
         ------
@@ -95,34 +105,14 @@ class WeightParameters:
             non-positive cutoff (an unstable or integrating weight) or gain, or an
             unknown unit.
         """
-        if not isinstance(data, Mapping):
-            raise ConfigError(source, prefix, f"expected a mapping, got {type(data).__name__}")
-        known = set(cls.__dataclass_fields__)
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ConfigError(source, f"{prefix}.{unknown[0]}", f"unknown field (known: {', '.join(sorted(known))})")
-        values: dict[str, Any] = {}
-        for name in known - {"units"}:
-            if name not in data:
-                continue
-            value = data[name]
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise ConfigError(source, f"{prefix}.{name}", f"expected a finite number, got {value!r}")
-            values[name] = float(value)
-        units_data = data.get("units", {})
-        if not isinstance(units_data, Mapping):
-            raise ConfigError(source, f"{prefix}.units", "expected a mapping {length_unit, force_unit}")
-        unknown = sorted(set(units_data) - {"length_unit", "force_unit"})
-        if unknown:
-            raise ConfigError(source, f"{prefix}.units.{unknown[0]}", "unknown field (known: force_unit, length_unit)")
-        units = UnitConvention(**{k: str(v) for k, v in units_data.items()})
-        if units.length_unit not in LENGTH_UNITS_M:
-            raise ConfigError(source, f"{prefix}.units.length_unit",
-                              f"unknown unit {units.length_unit!r} (known: {', '.join(LENGTH_UNITS_M)})")
-        if units.force_unit not in FORCE_UNITS_N:
-            raise ConfigError(source, f"{prefix}.units.force_unit",
-                              f"unknown unit {units.force_unit!r} (known: {', '.join(FORCE_UNITS_N)})")
-        weights = cls(units=units, **values)
+        fields = MappingFields(data, source, prefix)
+        numbers = {name: fields.number(name, spec.default) for name, spec in cls.__dataclass_fields__.items()
+                   if name != "units"}
+        fields.used.add("units")
+        units = fields.data.get("units")
+        weights = cls(units=UnitConvention.from_mapping({} if units is None else units, source, f"{prefix}.units"),
+                      **numbers)
+        fields.finish()
         problem = weights.problem()
         if problem is not None:
             name, text = problem
@@ -203,38 +193,32 @@ class SensorModel:
         return asdict(self)
 
     @classmethod
-    def from_mapping(cls, data: Mapping[str, Any], source: str = "<mapping>",
-                     prefix: str = "measurement") -> "SensorModel":
-        """Validate and build from the ``measurement:`` block of a design file.
+    def from_mapping(cls, data: Any, source: str = "<mapping>", prefix: str = "measurement") -> "SensorModel":
+        """Validate and build from the ``measurement:`` block of a design file (absent fields: the defaults).
 
         Raises
         ------
         ConfigError
             Naming the source and the field.
         """
-        if not isinstance(data, Mapping):
-            raise ConfigError(source, prefix, f"expected a mapping, got {type(data).__name__}")
-        known = set(cls.__dataclass_fields__)
-        unknown = sorted(set(data) - known, key=str)
-        if unknown:
-            raise ConfigError(source, f"{prefix}.{unknown[0]}", f"unknown field (known: {', '.join(sorted(known))})")
-        values: dict[str, Any] = {}
-        if "chassis_acceleration" in data:
-            if not isinstance(data["chassis_acceleration"], bool):
-                raise ConfigError(source, f"{prefix}.chassis_acceleration",
-                                  f"expected true or false, got {data['chassis_acceleration']!r}")
-            values["chassis_acceleration"] = data["chassis_acceleration"]
-        for name in ("deflection_washout_hz", "acceleration_cutoff_hz", "acceleration_noise_gain"):
-            if name not in data:
-                continue
-            value = data[name]
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise ConfigError(source, f"{prefix}.{name}", f"expected a finite number, got {value!r}")
-            if value < 0.0 or (name != "deflection_washout_hz" and value == 0.0):
-                raise ConfigError(source, f"{prefix}.{name}",
-                                  f"must be {'>= 0' if name == 'deflection_washout_hz' else '> 0'}, got {value}")
-            values[name] = float(value)
-        return cls(**values)
+        fields = MappingFields(data, source, prefix)
+        default = cls()
+        fields.used.add("chassis_acceleration")
+        chassis_acceleration = fields.data.get("chassis_acceleration")
+        if chassis_acceleration is None:
+            chassis_acceleration = default.chassis_acceleration
+        elif not isinstance(chassis_acceleration, bool):
+            raise ConfigError(source, f"{prefix}.chassis_acceleration",
+                              f"expected true or false, got {chassis_acceleration!r}")
+        sensors = cls(
+            deflection_washout_hz=fields.number("deflection_washout_hz", default.deflection_washout_hz, minimum=0.0),
+            chassis_acceleration=chassis_acceleration,
+            acceleration_cutoff_hz=fields.number("acceleration_cutoff_hz", default.acceleration_cutoff_hz,
+                                                 positive=True),
+            acceleration_noise_gain=fields.number("acceleration_noise_gain", default.acceleration_noise_gain,
+                                                  positive=True))
+        fields.finish()
+        return sensors
 
 
 @dataclass(frozen=True)
