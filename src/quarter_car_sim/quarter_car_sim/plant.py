@@ -1,7 +1,7 @@
 """The plant backend contract: one quarter-car simulation stepped 1 ms at a time.
 
-Every backend (the 2-DOF model in :mod:`quarter_car_sim.two_dof`, the MuJoCo multi-body
-model in :mod:`quarter_car_sim.models`) implements :class:`PlantBackend` and is built
+Every backend (the 2-DOF model in :mod:`quarter_car_sim.models.two_dof`, the MuJoCo
+multi-body model in :mod:`quarter_car_sim.models.mujoco_backend`) implements :class:`PlantBackend` and is built
 with :func:`make_backend`. The plant node only talks to this interface. Plain Python,
 no ROS.
 
@@ -41,7 +41,7 @@ DEFAULT_SAMPLE_TIME_S = 1e-3
 
 #: Backend name -> "module:Class", imported lazily by :func:`make_backend`.
 BACKEND_CLASSES: dict[str, str] = {
-    "two_dof": "quarter_car_sim.two_dof:TwoDofBackend",
+    "two_dof": "quarter_car_sim.models.two_dof:TwoDofBackend",
     "mujoco": "quarter_car_sim.models.mujoco_backend:MujocoBackend",
 }
 

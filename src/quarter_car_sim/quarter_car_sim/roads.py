@@ -1,9 +1,9 @@
 """Road profiles: road height under the tire as a function of simulation time.
 
 Every profile has ``height_m(time_s)`` and ``velocity_m_s(time_s)`` (the
-:class:`quarter_car_sim.plant.RoadProfile` protocol) and is built from the ``road:``
-block of a scenario file by :func:`road_from_mapping` (see :mod:`quarter_car_sim.scenario`
-and ``config/scenarios/``). Heights in metres, positive upward. Plain Python + numpy.
+:class:`quarter_car_sim.plant.RoadProfile` protocol). Heights in metres, positive
+upward. The models only: building them from the ``road:`` block of a scenario file
+(field names, defaults, checks) is :mod:`quarter_car_sim.scenario`. Plain Python + numpy.
 
 Profiles: ``flat``, ``step``, ``bump`` (smoothed, 1 - cos), ``pothole`` (flat bottom,
 smoothed edges), ``sine``, ``chirp``, ``iso8608`` (random road of class A..H at a speed,
@@ -15,13 +15,11 @@ from __future__ import annotations
 import csv
 import math
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Sequence
 
 import numpy as np
 
 from suspension_core.errors import ConfigError
-from suspension_core.fields import REQUIRED, MappingFields
-from suspension_core.paths import resolve_path
 from suspension_core.profiles import half_cosine_ramp
 
 #: ISO 8608 reference spatial frequency n0 [cycles/m].
@@ -33,7 +31,6 @@ ISO8608_GD_N0_M3: dict[str, float] = {
     "A": 16e-6, "B": 64e-6, "C": 256e-6, "D": 1024e-6,
     "E": 4096e-6, "F": 16384e-6, "G": 65536e-6, "H": 262144e-6,
 }
-
 
 
 class Road:
@@ -440,113 +437,3 @@ def _read_profile_csv(path: Path) -> tuple[np.ndarray, np.ndarray, str]:
         raise ConfigError(path, "<rows>", f"need at least 2 data rows, got {len(values)}")
     data = np.array(values)
     return data[:, 0], data[:, 1], header[0]
-
-
-# --- Building roads from the scenario's ``road:`` block ----------------------------------
-
-
-def _flat(f: MappingFields, base_dirs: list[Path]) -> Road:
-    return FlatRoad(height_m=f.number("height_m", 0.0))
-
-
-def _step(f: MappingFields, base_dirs: list[Path]) -> Road:
-    return StepRoad(time_s=f.number("time_s", 5.0, minimum=0.0), height_m=f.number("height_m", -0.04),
-                    initial_height_m=f.number("initial_height_m", 0.0), rise_time_s=f.number("rise_time_s", 0.0, minimum=0.0))
-
-
-def _bump(f: MappingFields, base_dirs: list[Path]) -> Road:
-    return BumpRoad(height_m=f.number("height_m", 0.05), length_m=f.number("length_m", 1.0, positive=True),
-                    speed_m_s=f.number("speed_m_s", 10.0, positive=True),
-                    start_time_s=f.number("start_time_s", 1.0, minimum=0.0))
-
-
-def _pothole(f: MappingFields, base_dirs: list[Path]) -> Road:
-    road = PotholeRoad(depth_m=f.number("depth_m", 0.05, positive=True), length_m=f.number("length_m", 0.6, positive=True),
-                       edge_length_m=f.number("edge_length_m", 0.1, positive=True),
-                       speed_m_s=f.number("speed_m_s", 10.0, positive=True),
-                       start_time_s=f.number("start_time_s", 1.0, minimum=0.0))
-    if 2.0 * road.edge_length_m > road.length_m:
-        raise ConfigError(f.source, f"{f.prefix}.edge_length_m",
-                          f"two edges ({2 * road.edge_length_m} m) are longer than the pothole ({road.length_m} m)")
-    return road
-
-
-def _sine(f: MappingFields, base_dirs: list[Path]) -> Road:
-    return SineRoad(amplitude_m=f.number("amplitude_m", 0.01), frequency_hz=f.number("frequency_hz", 1.5, positive=True),
-                    start_time_s=f.number("start_time_s", 1.0, minimum=0.0), fade_in_s=f.number("fade_in_s", 0.0, minimum=0.0))
-
-
-def _chirp(f: MappingFields, base_dirs: list[Path]) -> Road:
-    return ChirpRoad(amplitude_m=f.number("amplitude_m", 0.01),
-                     start_frequency_hz=f.number("start_frequency_hz", 0.5, positive=True),
-                     end_frequency_hz=f.number("end_frequency_hz", 20.0, positive=True),
-                     sweep_duration_s=f.number("sweep_duration_s", 20.0, positive=True),
-                     start_time_s=f.number("start_time_s", 1.0, minimum=0.0), fade_in_s=f.number("fade_in_s", 0.0, minimum=0.0),
-                     sweep=f.choice("sweep", ("linear", "logarithmic"), "linear"))
-
-
-def _iso8608(f: MappingFields, base_dirs: list[Path]) -> Road:
-    road_class = f.choice("road_class", tuple(ISO8608_GD_N0_M3), REQUIRED)
-    n_min = f.number("n_min_cycles_m", 0.011, positive=True)
-    n_max = f.number("n_max_cycles_m", 2.83, positive=True)
-    spacing = f.number("spacing_m", 0.01, positive=True)
-    if n_max <= n_min:
-        raise ConfigError(f.source, f"{f.prefix}.n_max_cycles_m", f"must be > n_min_cycles_m ({n_min}), got {n_max}")
-    if n_max > 0.5 / spacing:
-        raise ConfigError(f.source, f"{f.prefix}.spacing_m",
-                          f"grid too coarse for n_max_cycles_m = {n_max} (spacing must be <= {0.5 / n_max:g} m)")
-    return Iso8608Road(road_class=road_class, speed_m_s=f.number("speed_m_s", 20.0, positive=True),
-                       seed=f.integer("seed", 1, minimum=0), length_m=f.number("length_m", 1000.0, positive=True),
-                       spacing_m=spacing, n_min_cycles_m=n_min, n_max_cycles_m=n_max,
-                       waviness=f.number("waviness", 2.0, positive=True),
-                       start_time_s=f.number("start_time_s", 0.0, minimum=0.0), fade_in_s=f.number("fade_in_s", 1.0, minimum=0.0))
-
-
-def _csv(f: MappingFields, base_dirs: list[Path]) -> Road:
-    field = f"{f.prefix}.file"
-    path = resolve_path(f.string("file"), base_dirs, source=f.source, field=field)
-    speed = f.number("speed_m_s", None, positive=True) if f.data.get("speed_m_s") is not None else None
-    f.used.add("speed_m_s")
-    return CsvRoad(path, speed_m_s=speed, start_time_s=f.number("start_time_s", 0.0, minimum=0.0),
-                   height_offset_m=f.number("height_offset_m", 0.0))
-
-
-def _sum(f: MappingFields, base_dirs: list[Path]) -> Road:
-    roads = f.nonempty_list("roads")
-    return SumRoad([road_from_mapping(road, f.source, base_dirs, prefix=f"{f.prefix}.roads[{i}]")
-                    for i, road in enumerate(roads)])
-
-
-ROAD_BUILDERS: dict[str, Callable[[MappingFields, list[Path]], Road]] = {
-    "flat": _flat, "step": _step, "bump": _bump, "pothole": _pothole, "sine": _sine, "chirp": _chirp,
-    "iso8608": _iso8608, "csv": _csv, "sum": _sum,
-}
-
-
-def road_from_mapping(data: Any, source: str | Path = "<mapping>", base_dirs: list[Path] | None = None,
-                      prefix: str = "scenario.road") -> Road:
-    """Build a road from its mapping (the ``road:`` block of a scenario file).
-
-    Parameters
-    ----------
-    data : Mapping
-        ``{"type": "flat" | "step" | "bump" | "pothole" | "sine" | "chirp" | "iso8608" | "csv", ...}``,
-        or ``{"type": "sum", "roads": [<road mapping>, ...]}`` (each road validated as a
-        standalone one, its fields named ``<prefix>.roads[i].<field>``).
-    source : str or Path
-        The file the mapping came from (named in errors).
-    base_dirs : list of Path, optional
-        Folders against which a relative CSV path is resolved, in order.
-    prefix : str
-        Field path of the mapping in its file (named in errors).
-
-    Raises
-    ------
-    ConfigError
-        Unknown type, missing or invalid field, unknown field, unreadable CSV.
-    """
-    fields = MappingFields(data, source, prefix)
-    kind = fields.choice("type", tuple(ROAD_BUILDERS))
-    road = ROAD_BUILDERS[kind](fields, list(base_dirs or []))
-    fields.finish()
-    return road

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from quarter_car_sim.two_dof import TwoDofBackend
+from quarter_car_sim.models.two_dof import TwoDofBackend
 from suspension_core.controller_file import load_vertex_controllers
 from suspension_control.design.discretization_check import compare
 from suspension_core.discretize import discretize, sampled_loop

@@ -12,10 +12,11 @@ import pytest
 pytest.importorskip("mujoco")
 
 from quarter_car_sim.models.consistency import run_samples  # noqa: E402
-from quarter_car_sim.models.mujoco_backend import MujocoBackend, small_signal_modes, two_dof_linear_modes  # noqa: E402
-from quarter_car_sim.roads import StepRoad# noqa: E402
-from quarter_car_sim.two_dof import TwoDofBackend  # noqa: E402
-from suspension_core.vehicle import VehicleParameters# noqa: E402
+from quarter_car_sim.models.modal import small_signal_modes, two_dof_linear_modes  # noqa: E402
+from quarter_car_sim.models.mujoco_backend import MujocoBackend  # noqa: E402
+from quarter_car_sim.models.two_dof import TwoDofBackend  # noqa: E402
+from quarter_car_sim.roads import StepRoad  # noqa: E402
+from suspension_core.vehicle import VehicleParameters  # noqa: E402
 
 VEHICLE = VehicleParameters()
 

@@ -10,13 +10,14 @@ import yaml
 
 pytest.importorskip("mujoco")
 
-from quarter_car_sim.models.mujoco_backend import (  # noqa: E402
-    LinkageTable, MujocoBackend, load_mujoco_geometry, solve_linkage)
+from quarter_car_sim.models.corner_geometry import load_corner_geometry  # noqa: E402
+from quarter_car_sim.models.linkage import LinkageTable, solve_linkage  # noqa: E402
+from quarter_car_sim.models.mujoco_backend import MujocoBackend  # noqa: E402
 from quarter_car_sim.plant import PlantBackend, make_backend  # noqa: E402
-from quarter_car_sim.roads import StepRoad# noqa: E402
-from suspension_core.tables import load_suspension_tables# noqa: E402
-from suspension_core.errors import ConfigError# noqa: E402
-from suspension_core.vehicle import VehicleParameters
+from quarter_car_sim.roads import StepRoad  # noqa: E402
+from suspension_core.errors import ConfigError  # noqa: E402
+from suspension_core.tables import load_suspension_tables  # noqa: E402
+from suspension_core.vehicle import VehicleParameters  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[3]
 GEOMETRY = REPO / "config" / "vehicle" / "mujoco_geometry.yaml"
@@ -89,7 +90,7 @@ def test_force_is_referred_to_the_wheel_through_the_motion_ratio() -> None:
 
 
 def test_wheel_moves_on_an_arc_with_camber_and_track_change() -> None:
-    geometry = load_mujoco_geometry(GEOMETRY)
+    geometry = load_corner_geometry(GEOMETRY)
     table = LinkageTable(geometry)
     bump = table.angle_for_deflection(-0.05)
     rebound = table.angle_for_deflection(0.05)

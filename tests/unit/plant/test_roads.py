@@ -10,10 +10,9 @@ from scipy import signal
 
 from quarter_car_sim.plant import RoadProfile
 from quarter_car_sim.roads import (ISO8608_GD_N0_M3, BumpRoad, ChirpRoad, CsvRoad, FlatRoad, Iso8608Road,
-                                   PotholeRoad, SineRoad, StepRoad, SumRoad, iso8608_gd_n0_m3, iso8608_profile_m,
-                                   road_from_mapping)
+                                   PotholeRoad, SineRoad, StepRoad, SumRoad, iso8608_gd_n0_m3, iso8608_profile_m)
+from quarter_car_sim.scenario import ROAD_KINDS, load_scenario, road_from_mapping
 from suspension_core.profiles import half_cosine_ramp
-from quarter_car_sim.scenario import load_scenario
 from suspension_core.errors import ConfigError
 
 REPO = Path(__file__).resolve().parents[3]
@@ -175,7 +174,7 @@ def test_every_shipped_scenario_loads():
         scenario = load_scenario(path)
         assert scenario.duration_s > 0 and scenario.road.height_m(0.0) == 0.0
         kinds.add(scenario.road.kind)
-    assert kinds == {"flat", "step", "bump", "pothole", "sine", "chirp", "iso8608", "csv", "sum"}
+    assert kinds == {"flat", "step", "bump", "pothole", "sine", "chirp", "iso8608", "csv", "sum"} == set(ROAD_KINDS)
     ref = load_scenario(REPO / "config" / "scenarios" / "step_reference.yaml")
     assert ref.duration_s == 10.0 and ref.road.height_m(5.0) == -0.04 and ref.road.height_m(4.999) == 0.0
 
@@ -222,6 +221,21 @@ def test_scenario_structure_errors(tmp_path):
         with pytest.raises(ConfigError) as info:
             load_scenario(path)
         assert info.value.field == field
+
+
+def test_a_road_kind_registered_by_name_is_built_and_named_in_errors(monkeypatch):
+    from quarter_car_sim import scenario as scenario_module
+
+    monkeypatch.setattr(scenario_module, "ROAD_KINDS", dict(ROAD_KINDS))
+    scenario_module.road_kind("kerb")(lambda f, base_dirs: StepRoad(time_s=f.number("time_s"), height_m=0.1))
+    road = road_from_mapping({"type": "kerb", "time_s": 2.0})
+    assert isinstance(road, StepRoad) and road.height_m(2.0) == 0.1
+    with pytest.raises(ConfigError) as info:
+        road_from_mapping({"type": "kerb", "time_s": 2.0, "width_m": 1.0})
+    assert info.value.field == "scenario.road.width_m"
+    with pytest.raises(ConfigError) as info:
+        road_from_mapping({"type": "curb"})
+    assert info.value.field == "scenario.road.type" and "kerb" in info.value.problem
 
 
 def test_csv_path_resolved_next_to_the_scenario(tmp_path):

@@ -116,9 +116,10 @@ def test_missing_block_and_mismatched_vehicle(tmp_path: Path, tables) -> None:
 
 
 def test_scalar_curve_equals_the_vectorized_form(tables) -> None:
+    # The plain-float curve both backends step with (beyond both ends: linear extrapolation too).
     spring = scalar_curve(tables.spring_deflection_m, tables.spring_force_table_n)
     damper = scalar_curve(tables.damper_rate_m_s, tables.damper_force_table_n)
-    x = np.linspace(-0.2, 0.15, 701)
-    v = np.linspace(-3.0, 3.0, 601)
+    x = np.linspace(-0.3, 0.3, 6001)
+    v = np.linspace(-3.0, 3.0, 6001)
     np.testing.assert_allclose([spring(float(a)) for a in x], tables.spring_force_n(x), rtol=1e-12, atol=1e-9)
     np.testing.assert_allclose([damper(float(a)) for a in v], tables.damper_force_n(v), rtol=1e-12, atol=1e-9)

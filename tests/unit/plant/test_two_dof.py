@@ -154,18 +154,3 @@ def test_bad_options_are_refused():
         make_backend("two_dof", CAR, StepRoad(), no_such_option=1)
     with pytest.raises(ValueError, match="unknown plant backend"):
         make_backend("adams", CAR, StepRoad())
-
-
-def test_fast_scalar_curve_equals_the_tables_interpolation():
-    tables = pytest.importorskip("suspension_core.tables")
-    from pathlib import Path
-
-    from quarter_car_sim.two_dof import ScalarCurve
-
-    tab = tables.load_suspension_tables(Path(__file__).resolve().parents[3] / "config" / "vehicle" / "suspension_tables.yaml")
-    x = np.linspace(-0.3, 0.3, 6001)            # beyond both ends: linear extrapolation too
-    spring = ScalarCurve(tab.spring_deflection_m, tab.spring_force_table_n)
-    assert np.max(np.abs(np.array([spring(v) for v in x]) - tab.spring_force_n(x))) < 1e-9
-    v = np.linspace(-3.0, 3.0, 6001)
-    damper = ScalarCurve(tab.damper_rate_m_s, tab.damper_force_table_n)
-    assert np.max(np.abs(np.array([damper(r) for r in v]) - tab.damper_force_n(v))) < 1e-9

@@ -16,10 +16,11 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from quarter_car_sim.models.mujoco_backend import MujocoBackend, small_signal_modes, two_dof_linear_modes
+from quarter_car_sim.models.modal import small_signal_modes, two_dof_linear_modes
+from quarter_car_sim.models.mujoco_backend import MujocoBackend
+from quarter_car_sim.models.two_dof import TwoDofBackend
 from quarter_car_sim.plant import PlantBackend
 from quarter_car_sim.roads import StepRoad
-from quarter_car_sim.two_dof import TwoDofBackend
 from suspension_core.vehicle import VehicleParameters, load_vehicle
 
 #: Columns of :func:`run_samples`.
@@ -73,7 +74,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Print the consistency tables (markdown)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--vehicle", type=Path, default=None, help="vehicle YAML (default: the Renault Scenic)")
-    parser.add_argument("--geometry", type=Path, default=None, help="geometry YAML (default: config/nodes/plant/...)")
+    parser.add_argument("--geometry", type=Path, default=None, help="corner geometry YAML (default: config/vehicle/mujoco_geometry.yaml)")
     parser.add_argument("--figure", type=Path, default=None, help="write the -4 cm step figure (PNG) here")
     args = parser.parse_args(argv)
     vehicle = load_vehicle(args.vehicle) if args.vehicle else VehicleParameters()

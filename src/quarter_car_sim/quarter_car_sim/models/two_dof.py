@@ -23,42 +23,24 @@ end, so that an ideal road step at a sample boundary acts from exactly that samp
 """
 from __future__ import annotations
 
-import bisect
 import math
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Callable
 
-from suspension_core.payload import Payload
 from quarter_car_sim.plant import DEFAULT_SAMPLE_TIME_S, PlantState, RoadProfile
+from suspension_core.payload import Payload
+from suspension_core.tables import load_suspension_tables, scalar_curve
 from suspension_core.vehicle import VehicleParameters
 
 
-class ScalarCurve:
-    """Piecewise-linear curve with linear extrapolation past both ends, for scalar inputs.
-
-    Same values as the tables' numpy interpolation, about 20 times faster per scalar
-    call (the backend calls it at every RK4 stage).
-    """
-
-    def __init__(self, xs: Sequence[float], ys: Sequence[float]) -> None:
-        self.xs = [float(x) for x in xs]
-        self.ys = [float(y) for y in ys]
-        self._slopes = [(self.ys[i + 1] - self.ys[i]) / (self.xs[i + 1] - self.xs[i]) for i in range(len(self.xs) - 1)]
-        self._last = len(self._slopes) - 1
-
-    def __call__(self, x: float) -> float:
-        i = bisect.bisect_right(self.xs, x) - 1
-        if i < 0:
-            i = 0
-        elif i > self._last:
-            i = self._last
-        return self.ys[i] + self._slopes[i] * (x - self.xs[i])
-
-
 def _curve(tables: Any, x_name: str, f_name: str, method: str) -> Callable[[float], float]:
-    """A fast scalar curve from the tables' points when it exposes them, else its method."""
+    """A plain-float curve from the tables' points when it exposes them, else its method.
+
+    The backend evaluates the curves at every RK4 stage: numpy's per-call overhead
+    would dominate the step (:func:`suspension_core.tables.scalar_curve`).
+    """
     if hasattr(tables, x_name) and hasattr(tables, f_name):
-        return ScalarCurve(getattr(tables, x_name), getattr(tables, f_name))
+        return scalar_curve(getattr(tables, x_name), getattr(tables, f_name))
     return lambda x: float(getattr(tables, method)(x))
 
 
@@ -101,8 +83,6 @@ class TwoDofBackend:
         if not end_stop_stiffness_n_m > 0.0 or not end_stop_damping_n_s_m >= 0.0:
             raise ValueError("end_stop_stiffness_n_m must be > 0 and end_stop_damping_n_s_m >= 0")
         if isinstance(tables, (str, Path)):
-            from suspension_core.tables import load_suspension_tables# only when tables are asked for
-
             tables = load_suspension_tables(tables)
         self.vehicle = vehicle
         self.road = road
