@@ -12,8 +12,9 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
-from scipy.linalg import expm
 
+from suspension_core.discretize import discretize
+from suspension_core.linear_models import passive_loop
 from suspension_core.vehicle import VehicleParameters
 from suspension_control.recording import BagSummary, BagWriter
 from suspension_control.recording.cdr import MessageEncoder
@@ -49,17 +50,11 @@ def simulate_step(vehicle: VehicleParameters | None = None, *, duration_s: float
     v = vehicle or VehicleParameters()
     ms, mus, k, kt = v.sprung_mass_kg, v.unsprung_mass_kg, v.spring_stiffness_n_m, v.tire_stiffness_n_m
     c = damping_scale * v.damping_n_s_m
-    # x = [z_s, z_s', z_us, z_us'], input z_r
-    a = np.array([[0, 1, 0, 0],
-                  [-k / ms, -c / ms, k / ms, c / ms],
-                  [0, 0, 0, 1],
-                  [k / mus, c / mus, -(k + kt) / mus, -c / mus]])
-    b = np.array([0, 0, 0, kt / mus])
+    # The passive car of docs/method.md Section 1 (state [z_s, z_s', z_us, z_us'], input z_r),
+    # sampled exactly for a road height held over each sample.
+    sampled = discretize(passive_loop(replace(v, damping_n_s_m=c)), sample_time_s, "zoh")
+    ad, bd = sampled.A, sampled.B[:, 0]
     n = int(round(duration_s / sample_time_s)) + 1
-    block = np.zeros((5, 5))
-    block[:4, :4], block[:4, 4] = a, b
-    phi = expm(block * sample_time_s)
-    ad, bd = phi[:4, :4], phi[:4, 4]
     time_s = np.arange(n) * sample_time_s
     road = np.where(time_s >= step_time_s, step_height_m, 0.0)
     x = np.zeros((n, 4))
