@@ -45,9 +45,9 @@ def _run(scenario: str, out: Path) -> dict:
     from suspension_control.experiment import run_closed_loop
 
     demo = load_demo_config(ROOT / "config" / "demo" / "bump_comparison.yaml")
-    demo["scenario_file"] = f"config/scenarios/{scenario}.yaml"
+    demo["scenario_file"] = str(ROOT / "config" / "scenarios" / f"{scenario}.yaml")
     runs = {}
-    for spec in build_run_specs(demo, ROOT, out / scenario):
+    for spec in build_run_specs(demo, out / scenario):
         run_closed_loop(spec)
         runs[spec.label] = load_run(spec.bag_path, spec.label)
     return runs

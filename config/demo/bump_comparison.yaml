@@ -1,7 +1,9 @@
 # The main job (`make demo`): the reference scenario on the MuJoCo multi-body plant for
 # each strategy (passive, LTI comfort, LTI road holding, LPV, Skyhook), in lockstep,
 # each run recorded to MCAP, then all runs analysed.
-# Paths are relative to the repository root. Command-line options of
+# Input files are found as every configuration file's are (suspension_core.paths: this
+# file's folder, the current folder, then the repository root); outputs (output_dir,
+# controller_files) are relative to the repository root. Command-line options of
 # `ros2 run suspension_control demo` override scenario, plant backend and pacing.
 demo:
   output_dir: out/demo

@@ -31,8 +31,8 @@ def bump_runs(tmp_path_factory: pytest.TempPathFactory) -> dict:
     assert demo["backend"] == "mujoco" and demo["pacing"] == "lockstep"
     assert [run["label"] for run in demo["runs"]] == ["passive", "lti_comfort", "lti_roadholding", "lpv", "skyhook"]
     out = tmp_path_factory.mktemp("closed_loop")
-    specs = build_run_specs(demo, REPO, out)
-    repeat = build_run_specs(demo, REPO, out / "repeat", only={"lpv"})[0]
+    specs = build_run_specs(demo, out)
+    repeat = build_run_specs(demo, out / "repeat", only={"lpv"})[0]
     runs = {}
     for key, spec in [*((s.label, s) for s in specs), ("lpv_repeat", repeat)]:
         run_closed_loop(spec)

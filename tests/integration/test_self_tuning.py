@@ -25,10 +25,10 @@ DEMO_FILE = REPO / "config" / "demo" / "bump_comparison.yaml"
 
 def _runs(tmp_path_factory: pytest.TempPathFactory, scenario: str, labels: set[str]) -> dict:
     demo = load_demo_config(DEMO_FILE)
-    demo["scenario_file"] = f"config/scenarios/{scenario}.yaml"
+    demo["scenario_file"] = str(REPO / "config" / "scenarios" / f"{scenario}.yaml")
     out = tmp_path_factory.mktemp(scenario)
     runs = {}
-    for spec in build_run_specs(demo, REPO, out, only=labels):
+    for spec in build_run_specs(demo, out, only=labels):
         run_closed_loop(spec)
         data = load_run(spec.bag_path, spec.label)
         # Every sample answered and recorded: the figures below are of the whole run.

@@ -29,18 +29,9 @@ from typing import Any
 
 from suspension_core.cli import EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, check_output_dir, print_error
 from suspension_core.errors import ConfigError
+from suspension_core.paths import repository_root, resolve_path
 from suspension_core.yaml_io import load_yaml_file
 from suspension_control.experiment import NodeSpec, RunError, RunSpec, claim_domain_id, run_closed_loop
-
-
-def repo_root() -> Path:
-    """The repository root: $SUSPENSION_ROOT (set by ros2_ws/env.sh) or the current folder."""
-    return Path(os.environ.get("SUSPENSION_ROOT", os.getcwd()))
-
-
-def _resolve(path: str | Path, root: Path) -> Path:
-    p = Path(path)
-    return p if p.is_absolute() else root / p
 
 
 def _require(mapping: Any, key: str, source: Path, where: str) -> Any:
@@ -49,7 +40,19 @@ def _require(mapping: Any, key: str, source: Path, where: str) -> Any:
     return mapping[key]
 
 
+def _input_file(path: str | Path, source: str | Path, field: str) -> str:
+    """An input the demo file names, found by the one path policy (the demo file's folder first)."""
+    return str(resolve_path(path, [Path(source).parent], source=source, field=field))
+
+
 def load_demo_config(path: Path) -> dict[str, Any]:
+    """The ``demo:`` mapping of a demo file, checked (ConfigError naming the file and field).
+
+    Input paths (scenario, params files, designs) are resolved by the one path policy
+    (:func:`suspension_core.paths.resolve_path`: the demo file's folder, the current
+    folder, the repository root) and given back absolute; outputs (``output_dir``, the
+    keys of ``controller_files``) stay as written, relative to the repository root.
+    """
     data = load_yaml_file(path)
     demo = _require(data, "demo", path, "")
     for key in ("scenario_file", "plant", "recorder", "runs", "parameter_names"):
@@ -60,28 +63,33 @@ def load_demo_config(path: Path) -> dict[str, Any]:
         raise ConfigError(path, "demo.pacing", f"must be lockstep or realtime, got {demo['pacing']!r}")
     if not isinstance(demo["runs"], list) or not demo["runs"]:
         raise ConfigError(path, "demo.runs", "must be a non-empty list")
+    demo["scenario_file"] = _input_file(demo["scenario_file"], path, "demo.scenario_file")
+    for node in ("plant", "recorder"):
+        demo[node]["params_file"] = _input_file(_require(demo[node], "params_file", path, f"demo.{node}"), path,
+                                                f"demo.{node}.params_file")
     for i, run in enumerate(demo["runs"]):
         _require(run, "label", path, f"demo.runs[{i}]")
-        _require(run, "controller_params", path, f"demo.runs[{i}]")
+        run["controller_params"] = _input_file(_require(run, "controller_params", path, f"demo.runs[{i}]"), path,
+                                               f"demo.runs[{i}].controller_params")
+    demo["controller_files"] = {target: _input_file(design, path, f"demo.controller_files.{target}")
+                                for target, design in (demo.get("controller_files") or {}).items()}
     return demo
 
 
-def ensure_controller_files(demo: dict[str, Any], root: Path) -> None:
-    """Synthesize any shipped vertex-controller file that is missing."""
-    for target, design in (demo.get("controller_files") or {}).items():
-        target_path = _resolve(target, root)
+def ensure_controller_files(demo: dict[str, Any]) -> None:
+    """Synthesize any shipped vertex-controller file that is missing (relative to the repository root)."""
+    for target, design in demo["controller_files"].items():
+        target_path = repository_root() / target
         if target_path.exists():
             continue
         print(f"[demo] {target} is missing: synthesizing it from {design}", flush=True)
-        cmd = ["ros2", "run", "suspension_control", "synthesize", str(_resolve(design, root)),
-               "--output", str(target_path)]
+        cmd = ["ros2", "run", "suspension_control", "synthesize", design, "--output", str(target_path)]
         if subprocess.run(cmd).returncode != 0:
             raise RunError(f"synthesis of {target} from {design} failed")
 
 
-def build_run_specs(demo: dict[str, Any], root: Path, output_dir: Path,
-                    only: set[str] | None = None) -> list[RunSpec]:
-    """The RunSpecs of the demo file, with the demo's scenario, backend and pacing applied."""
+def build_run_specs(demo: dict[str, Any], output_dir: Path, only: set[str] | None = None) -> list[RunSpec]:
+    """The RunSpecs of a demo file (:func:`load_demo_config`), with its scenario, backend and pacing applied."""
     names = demo["parameter_names"]
     pacing = demo.get("pacing", "lockstep")
     specs = []
@@ -92,18 +100,17 @@ def build_run_specs(demo: dict[str, Any], root: Path, output_dir: Path,
         bag = output_dir / "runs" / f"{label}.mcap"
         plant_cfg = demo["plant"]
         plant = NodeSpec(plant_cfg.get("package", "quarter_car_sim"), plant_cfg.get("executable", "plant_node"),
-                         str(_resolve(plant_cfg["params_file"], root)),
-                         {names["plant_scenario"]: str(_resolve(demo["scenario_file"], root)),
+                         plant_cfg["params_file"],
+                         {names["plant_scenario"]: demo["scenario_file"],
                           names["plant_backend"]: demo.get("backend", "mujoco"),
                           names["plant_pacing"]: pacing,
                           names["plant_wait_for_subscribers"]: int(plant_cfg.get("wait_for_subscribers", 2)),
                           **(plant_cfg.get("overrides") or {})})
-        controller = NodeSpec("suspension_control", "controller_node",
-                              str(_resolve(run["controller_params"], root)),
+        controller = NodeSpec("suspension_control", "controller_node", run["controller_params"],
                               {names["controller_pacing"]: pacing})
         rec_cfg = demo["recorder"]
         recorder = NodeSpec(rec_cfg.get("package", "suspension_control"), rec_cfg.get("executable", "recorder"),
-                            str(_resolve(rec_cfg["params_file"], root)),
+                            rec_cfg["params_file"],
                             {names["recorder_output"]: str(bag), **(rec_cfg.get("overrides") or {})})
         specs.append(RunSpec(label, plant, controller, recorder, bag, output_dir / "logs"))
     return specs
@@ -177,21 +184,20 @@ def main(args: list[str] | None = None) -> int:
                              "ROS_DOMAIN_ID) or a number (claimed)")
     ns = parser.parse_args(args)
 
-    root = repo_root()
     try:
-        demo = load_demo_config(_resolve(ns.config, root))
+        demo = load_demo_config(resolve_path(ns.config, source="--config", field="demo file"))
+        if ns.scenario:
+            demo["scenario_file"] = str(resolve_path(ns.scenario, source="--scenario", field="scenario file"))
     except ConfigError as exc:
         print_error("demo", exc)
         return EXIT_USAGE
-    if ns.scenario:
-        demo["scenario_file"] = ns.scenario
     if ns.plant:
         demo["backend"] = ns.plant
     if ns.pacing:
         demo["pacing"] = ns.pacing
-    output_dir = _resolve(ns.output or demo.get("output_dir", "out/demo"), root)
+    output_dir = repository_root() / (ns.output or demo.get("output_dir", "out/demo"))
     only = set(ns.only.split(",")) if ns.only else None
-    specs = build_run_specs(demo, root, output_dir, only)
+    specs = build_run_specs(demo, output_dir, only)
     if not specs:
         print_error("demo", f"no run matches --only {ns.only}")
         return EXIT_USAGE
@@ -206,8 +212,8 @@ def main(args: list[str] | None = None) -> int:
     t0 = time.monotonic()
     try:
         if not ns.skip_runs:
-            ensure_controller_files(demo, root)
-            duration = scenario_duration_s(_resolve(demo["scenario_file"], root))
+            ensure_controller_files(demo)
+            duration = scenario_duration_s(Path(demo["scenario_file"]))
             for i, spec in enumerate(specs, 1):
                 print(f"[demo] run {i}/{len(specs)}: {spec.label}", flush=True)
                 progress = ClockProgress(spec.label, duration)
@@ -220,7 +226,7 @@ def main(args: list[str] | None = None) -> int:
         print("[demo] analysing the runs", flush=True)
         cmd = ["ros2", "run", "suspension_control", "analyze", *[str(s.bag_path) for s in specs],
                "--labels", *[s.label for s in specs], "--output", str(output_dir / "report")]
-        duration = scenario_duration_s(_resolve(demo["scenario_file"], root))
+        duration = scenario_duration_s(Path(demo["scenario_file"]))
         if duration:  # a run that ended early is incomplete too
             cmd += ["--expect-duration", f"{duration:g}"]
         if subprocess.run(cmd).returncode != 0:  # 1: a run is incomplete (named above), 2: a bag unreadable
