@@ -15,7 +15,7 @@ A node file ends with::
 from __future__ import annotations
 
 import sys
-from typing import Any, Callable, Iterable, Optional, Sequence
+from typing import Any, Callable, Iterable, Mapping, Optional, Sequence
 
 from suspension_core.cli import EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, check_params_files, one_line, print_error
 from suspension_core.errors import ConfigError
@@ -62,7 +62,8 @@ class NodeFailure(Exception):
 
 
 def run_node(program: str, make_node: Callable[[], Any], args: Optional[Sequence[str]] = None, *,
-             run: Optional[Callable[[Any], int]] = None, executor_kind: str = "events") -> int:
+             run: Optional[Callable[[Any], int]] = None, executor_kind: str = "events",
+             init_options: Optional[Mapping[str, Any]] = None) -> int:
     """Run one node of the stack from start to clean shutdown; the exit code of the contract.
 
     Parameters
@@ -81,6 +82,9 @@ def run_node(program: str, make_node: Callable[[], Any], args: Optional[Sequence
         default the node is spun on an executor of ``executor_kind`` until shutdown.
     executor_kind : {"events", "single"}
         The executor of the default spin (:func:`suspension_ros.executors.make_executor`).
+    init_options : mapping, optional
+        More keyword arguments of ``rclpy.init`` (e.g. ``signal_handler_options`` for a
+        node that handles Ctrl-C and SIGTERM itself).
 
     Returns
     -------
@@ -94,7 +98,7 @@ def run_node(program: str, make_node: Callable[[], Any], args: Optional[Sequence
     from suspension_ros.executors import make_executor, spin_until_shutdown
 
     try:
-        init_ros(args)
+        init_ros(args, **(init_options or {}))
     except UsageError as exc:
         print_error(program, exc)
         return EXIT_USAGE
