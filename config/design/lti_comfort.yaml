@@ -6,7 +6,7 @@ design:
   rho: {rho1: 0.2, rho2: 0.2}
   vehicle_file: ../vehicle/renault_scenic.yaml
   weights:
-    # Unit convention of the published weight values (method.md Sections 3 and 8): lengths
+    # Unit convention of the published weight values (docs/method.md Sections 3 and 8): lengths
     # in m, forces in kN, i.e. W_u = 5e-2 per kN (5e-5 per N). Chosen from the criterion maps
     # (docs/design.md): read in SI (N) the controller is ~0.
     units: {length_unit: m, force_unit: kN}

@@ -2,7 +2,7 @@
 
 Every run is a real ROS graph of three processes started with `ros2 run` (plant,
 controller, recorder), in lockstep, recorded to MCAP, exactly as `make demo` runs it; the
-KPIs are computed from the bags. The assertions are the behaviour method.md Section 6
+KPIs are computed from the bags. The assertions are the behaviour docs/method.md Section 6
 describes for the -4 cm road step.
 """
 from __future__ import annotations

@@ -12,7 +12,7 @@ from suspension_control.analysis.iso2631 import (F1_HZ, F2_HZ, F3_HZ, F4_HZ, F5_
 
 
 def wk_by_hand(f_hz: float) -> complex:
-    """method.md Section 9, written out term by term."""
+    """docs/method.md Section 9, written out term by term."""
     s = 2j * math.pi * f_hz
     w1, w2, w3, w4, w5, w6 = (2 * math.pi * f for f in (F1_HZ, F2_HZ, F3_HZ, F4_HZ, F5_HZ, F6_HZ))
     hh = s ** 2 / (s ** 2 + math.sqrt(2) * w1 * s + w1 ** 2)

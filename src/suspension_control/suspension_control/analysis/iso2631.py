@@ -1,6 +1,6 @@
 """ISO 2631-1 frequency weighting Wk (vertical whole-body vibration, seated).
 
-``Wk = Hh Hl Ht Hs`` (docs/method.md, Section 9), with w_i = 2 pi f_i::
+``Wk = Hh Hl Ht Hs`` (docs/method.md Section 9), with w_i = 2 pi f_i::
 
     Hh = s^2 / (s^2 + sqrt(2) w1 s + w1^2)                       high pass, f1 = 0.4 Hz
     Hl = w2^2 / (s^2 + sqrt(2) w2 s + w2^2)                      low pass,  f2 = 100 Hz

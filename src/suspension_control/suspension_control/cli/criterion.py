@@ -1,4 +1,4 @@
-"""``criterion``: grid study of the performance criterion J_v (method.md Sections 2 and 5).
+"""``criterion``: grid study of the performance criterion J_v (docs/method.md Sections 2 and 5).
 
 Evaluates the LTI H-infinity design on a grid of (rho1, rho2) (and optionally Skyhook on
 a grid of (alpha, c_sky)), on every core with progress, and writes to an output folder:

@@ -1,4 +1,4 @@
-"""The industrial performance criterion (method.md Section 2) and grid studies.
+"""The industrial performance criterion (docs/method.md Section 2) and grid studies.
 
 ``I_{f1->f2}(x) = sqrt(integral_{f1}^{f2} |x(j 2 pi f)|^2 df)`` on the closed-loop
 transfers from the road z_r, and ``J_v`` over a grid S of design parameters, each term
@@ -31,7 +31,7 @@ TERMS: tuple[tuple[str, str, float, float], ...] = (
     ("I_zdef_0_20", "z_def", 0.0, 20.0),       # suspension travel: z_def/z_r over [0, 20] Hz
 )
 TERM_NAMES: tuple[str, ...] = tuple(t[0] for t in TERMS)
-#: The two reference weightings of method.md Section 2.
+#: The two reference weightings of docs/method.md Section 2.
 V_COMFORT: tuple[float, ...] = (10.0, 10.0, 1.0, 1.0)
 V_ROADHOLDING: tuple[float, ...] = (1.0, 1.0, 10.0, 10.0)
 #: Frequency step of the I integrals [Hz] (trapezoidal rule); resonances here are > 0.3 Hz wide.

@@ -8,7 +8,7 @@ scheduling box each rho is a scheduling parameter, a number, ``1 - rho1``, or, w
 single scheduling parameter p (any name, e.g. ``theta``), linear in it:
 ``{at_min: a, at_max: b}`` is a at p = min and b at p = max. Only the weight output gains
 depend on (rho1, rho2) and they are linear in rho, so the generalized plant stays affine
-in p and the vertex design covers every p in between (`docs/method.md` Sections 3 and 4).
+in p and the vertex design covers every p in between (docs/method.md Sections 3 and 4).
 :func:`synthesize_design` turns it into a verified
 :class:`~suspension_core.controller_file.VertexControllerSet`. Plain Python, no ROS.
 """

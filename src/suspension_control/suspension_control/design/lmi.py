@@ -1,7 +1,7 @@
 """H-infinity output-feedback synthesis by LMIs (cvxpy + Clarabel), LTI and polytopic LPV.
 
-Bounded Real Lemma with the Scherer-Gahinet-Chilali change of variables (method.md
-Sections 3-4): for each vertex i of the polytope, with one common pair (X, Y) and one
+Bounded Real Lemma with the Scherer-Gahinet-Chilali change of variables (docs/method.md
+Sections 3 and 4): for each vertex i of the polytope, with one common pair (X, Y) and one
 gamma,
 
     [ A_i X + X A_i' + B2 Ch_i + (.)'          *                          *          * ]
@@ -226,7 +226,7 @@ class _LmiProblem:
             # LMI holds for some Ah iff its two principal sub-LMIs without row/column 2 and
             # without row/column 1 hold: the same minimal gamma with two cones of size
             # n + n_w + n_z instead of one of 2n + n_w + n_z and no Ah variables (about half
-            # the Clarabel time, docs/design.md Timings). Ah is rebuilt by _eliminated_ah.
+            # the Clarabel time). Ah is rebuilt by _eliminated_ah.
             for mjj, m3j, m4j in ((m11, m31, m41), (m22, m32, m42)):
                 block = cp.bmat([[mjj, m3j.T, m4j.T], [m3j, -g * np.eye(n_w), m43.T], [m4j, m43, -g * np.eye(n_z)]])
                 reduced.append(0.5 * (block + block.T) << -self.margin * np.eye(n + n_w + n_z))

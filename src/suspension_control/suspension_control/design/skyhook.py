@@ -1,7 +1,7 @@
 """Skyhook tuning: the linear closed loop of the law and its grid-study point.
 
 The law itself and its parameter file are :mod:`suspension_core.skyhook`; the grid study
-and the criterion are `docs/method.md` Sections 2 and 7. Plain Python, no ROS.
+and the criterion are docs/method.md Sections 2 and 7. Plain Python, no ROS.
 """
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""H-infinity weights and the generalized plant P(rho) (method.md Sections 3 and 8).
+"""H-infinity weights and the generalized plant P(rho) (docs/method.md Sections 3 and 8).
 
 The published weights carry no units. :class:`UnitConvention` states the units the
 weight *values* are written in (a length unit for z_s, z_def, z_r, n and a force unit
@@ -66,7 +66,7 @@ class UnitConvention:
 
 @dataclass(frozen=True)
 class WeightParameters:
-    """Every weight parameter of method.md Section 3, in the units of ``units``.
+    """Every weight parameter of docs/method.md Section 3, in the units of ``units``.
 
     ``W_zs(rho1) = zs_gain rho1 / (s / (2 pi zs_cutoff_hz) + 1)``,
     ``W_zdef(rho2) = zdef_gain rho2 / (s / (2 pi zdef_cutoff_hz) + 1)``,
@@ -156,7 +156,7 @@ class SensorModel:
 
     The controller applied is ``K_impl = K F``: the synthesized ``K`` from the filtered
     measurements y, behind a fixed sensor filter ``F`` from the physical signals
-    (:data:`~.models.CONTROLLER_INPUTS`) to y. F is part of the generalized plant, so the synthesis
+    (:data:`suspension_core.linear_models.CONTROLLER_INPUTS`) to y. F is part of the generalized plant, so the synthesis
     knows it, and part of the controller file, so the runtime sees only z_def and z_s''.
 
     Attributes
@@ -166,7 +166,7 @@ class SensorModel:
         (0 = none). With it the controller's output has no DC part from z_def, so the
         static stiffness is the spring's, whatever the synthesis returns.
     chassis_acceleration : bool
-        Also measure z_s'' (method.md Section 3 measures z_def only).
+        Also measure z_s'' (docs/method.md Section 3 measures z_def only).
     acceleration_cutoff_hz : float
         Corner of the leaky integrator ``1 / (s + 2 pi f)`` that turns z_s'' into an
         absolute-velocity signal (z_s' above f); keeps D22 = 0.
@@ -292,7 +292,7 @@ def implemented_controller(controller: StateSpace, sensors: SensorModel) -> Stat
 
 def generalized_plant(vehicle: VehicleParameters, weights: WeightParameters, rho1: float, rho2: float,
                       c0_n_s_per_m: float | None = None, sensors: SensorModel | None = None) -> GeneralizedPlant:
-    """Build P(rho) of method.md Section 3 in SI.
+    """Build P(rho) of docs/method.md Section 3 in SI.
 
     Parameters
     ----------
