@@ -36,10 +36,14 @@ PROG = "criterion"
 
 
 def _parse_units(text: str):
-    from suspension_control.design.weights import UnitConvention
+    """``--units LENGTH:FORCE`` as a UnitConvention (ConfigError naming ``--units`` for an unknown unit)."""
+    from suspension_control.design.weights import FORCE_UNITS_N, LENGTH_UNITS_M, UnitConvention
 
     length, _, force = text.partition(":")
-    return UnitConvention(length_unit=length, force_unit=force or "N")
+    units = UnitConvention(length_unit=length, force_unit=force or "N")
+    if units.length_unit not in LENGTH_UNITS_M or units.force_unit not in FORCE_UNITS_N:
+        raise ConfigError("--units", "units", f"unknown unit convention {text!r}")
+    return units
 
 
 def write_grid_csv(path: Path, study, v_sets: dict) -> None:
@@ -150,8 +154,6 @@ def main(args: Sequence[str] | None = None) -> int:
         weights = spec.weights
         if opts.units:
             weights = replace(weights, units=_parse_units(opts.units))
-            if weights.units.length_unit not in ("m", "cm", "mm") or weights.units.force_unit not in ("N", "daN", "kN"):
-                raise ConfigError("--units", "units", f"unknown unit convention {opts.units!r}")
         lpv = load_vertex_controllers(opts.lpv) if opts.lpv else None
         out = check_output_dir(opts.output)  # before the grid study, which takes minutes
         if opts.skyhook_output:
