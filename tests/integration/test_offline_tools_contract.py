@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import csv
 import subprocess
-import warnings
 from pathlib import Path
 from typing import Iterator
 
