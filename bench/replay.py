@@ -72,7 +72,7 @@ def bare_publisher(bag_path: str, rate: float) -> None:
     import rclpy
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-    from suspension_control.nodes.recorder_node import message_class
+    from suspension_control.recording import message_class
     from suspension_control.recording import read_bag
     from suspension_control.recording.playback import playback_schedule
 

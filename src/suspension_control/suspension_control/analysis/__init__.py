@@ -1,16 +1,36 @@
 """Run analysis: load recorded runs, check their integrity (gaps, duplicates, timeouts,
 foreign publishers), KPIs (ISO 2631-1 Wk, travel, road holding, effort), figures and
-reports. Plain Python (numpy, scipy, matplotlib Agg), no ROS import."""
-from .integrity import RunIntegrity, check_bag, check_integrity, check_streams
-from .iso2631 import wk_frequency_response, wk_sos, wk_weighted, wk_weighted_rms
-from .kpis import RunKpis, compute_kpis, detect_step_time, rms, settling_time
-from .report import (AnalysisResult, analyze_bags, integrity_table_csv, integrity_table_markdown,
-                     integrity_table_text, kpi_table_csv, kpi_table_markdown, kpi_table_text)
-from .run_data import RecordedStreams, RunData, RunDataError, load_run
+reports. Plain Python (numpy, scipy, matplotlib Agg), no ROS import.
 
-__all__ = [
-    "AnalysisResult", "RecordedStreams", "RunData", "RunDataError", "RunIntegrity", "RunKpis", "analyze_bags",
-    "check_bag", "check_integrity", "check_streams", "compute_kpis", "detect_step_time", "integrity_table_csv",
-    "integrity_table_markdown", "integrity_table_text", "kpi_table_csv", "kpi_table_markdown", "kpi_table_text",
-    "load_run", "rms", "settling_time", "wk_frequency_response", "wk_sos", "wk_weighted", "wk_weighted_rms",
-]
+The names below are imported from their modules when first used, so that importing one
+module (e.g. ``suspension_control.analysis.kpis``) does not import matplotlib or mcap.
+"""
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+#: Public name -> the module of this package that defines it.
+_HOMES: dict[str, str] = {
+    **dict.fromkeys(("RunIntegrity", "check_bag", "check_integrity", "check_streams"), "integrity"),
+    **dict.fromkeys(("wk_frequency_response", "wk_sos", "wk_weighted", "wk_weighted_rms"), "iso2631"),
+    **dict.fromkeys(("RunKpis", "compute_kpis", "detect_step_time", "rms", "settling_time"), "kpis"),
+    **dict.fromkeys(("AnalysisResult", "analyze_bags", "integrity_table_csv", "integrity_table_markdown",
+                     "integrity_table_text", "kpi_table_csv", "kpi_table_markdown", "kpi_table_text"), "report"),
+    **dict.fromkeys(("RecordedStreams", "RunData", "RunDataError", "load_run"), "run_data"),
+}
+
+__all__ = sorted(_HOMES)
+
+
+def __getattr__(name: str) -> Any:
+    home = _HOMES.get(name)
+    if home is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{home}"), name)
+    globals()[name] = value  # once imported, an ordinary attribute
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

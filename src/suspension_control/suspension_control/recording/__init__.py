@@ -6,20 +6,23 @@
 - :func:`read_bag` reads a bag, also a damaged one (with a :class:`BagDamagedWarning`
   that says what was lost); :func:`recover_bag` rewrites a damaged bag complete.
 - :class:`MessageDecoder` decodes messages from the schemas embedded in the file.
+- :func:`message_class` is the generated Python class of an installed type (imported
+  when called), for the nodes.
 
 The rclpy side (subscriptions, replay publishers) lives in ``suspension_control.nodes``.
 """
-from .definitions import MessageDefinition, UnknownMessageTypeError, lookup_definition, normalize_type_name
+from .definitions import (MessageDefinition, UnknownMessageTypeError, lookup_definition, message_class,
+                          normalize_type_name)
 from .qos import QosProfile, qos_profiles_from_yaml, qos_profiles_to_yaml
-from .reader import (Bag, BagDamagedWarning, BagReadError, MessageDecoder, RawMessage, TopicInfo, read_bag,
-                     recover_bag)
+from .reader import Bag, BagDamagedWarning, BagReadError, MessageDecoder, RawMessage, TopicInfo, read_bag
+from .recover import recover_bag
 from .writer import (BagSummary, BagWriteError, BagWriteFailed, BagWriter, describe_write_error, header_stamp_ns,
                      write_bag)
 
 __all__ = [
     "Bag", "BagDamagedWarning", "BagReadError", "BagSummary", "BagWriteError", "BagWriteFailed", "BagWriter",
     "MessageDecoder", "MessageDefinition", "QosProfile", "RawMessage", "TopicInfo",
-    "UnknownMessageTypeError", "describe_write_error", "header_stamp_ns", "lookup_definition",
+    "UnknownMessageTypeError", "describe_write_error", "header_stamp_ns", "lookup_definition", "message_class",
     "normalize_type_name",
     "qos_profiles_from_yaml", "qos_profiles_to_yaml", "read_bag", "recover_bag", "write_bag",
 ]

@@ -8,8 +8,7 @@ from __future__ import annotations
 
 from typing import Any, Mapping
 
-from .definitions import lookup_definition, normalize_type_name
-from .reader import _types_from_schema
+from .definitions import lookup_definition, normalize_type_name, types_from_schema
 
 
 class MessageEncoder:
@@ -32,7 +31,7 @@ class MessageEncoder:
         name = normalize_type_name(type_name)
         if name not in self._known:
             definition = lookup_definition(name)
-            self._store.register(_types_from_schema(self._parse, definition.text, name))
+            self._store.register(types_from_schema(self._parse, definition.text, name))
             self._known.add(name)
         return name
 

@@ -6,16 +6,22 @@ layout rosbag2 writes and every ROS 2 MCAP reader (rosbag2, Foxglove, rosbags,
 mcap_ros2) parses. The type hash (``RIHS01_...``) comes from the ``.json`` type
 description that rosidl installs beside the ``.msg`` file.
 
-Plain Python: the ament index is searched through ``AMENT_PREFIX_PATH``; no ROS import.
+:func:`types_from_schema` parses that layout back (with rosbags), for the readers and
+the encoder; :func:`message_class` imports the generated Python class of an installed
+type, for the nodes that subscribe and publish raw messages.
+
+Plain Python: the ament index is searched through ``AMENT_PREFIX_PATH``; no ROS import
+(:func:`message_class` imports the type's generated package when called).
 """
 from __future__ import annotations
 
+import importlib
 import json
 import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable
+from typing import Any, Callable, Iterable
 
 SEPARATOR = "=" * 80
 PRIMITIVE_TYPES = frozenset({
@@ -119,6 +125,13 @@ def _first_field_type(text: str) -> str | None:
     return None
 
 
+def starts_with_header(text: str, type_name: str) -> bool:
+    """True when the first field of the ``.msg`` (or schema) ``text`` of ``type_name`` is a ``std_msgs/Header``."""
+    first = _first_field_type(text)
+    return first in ("std_msgs/Header", "std_msgs/msg/Header") or (
+        first == "Header" and not normalize_type_name(type_name).startswith("std_msgs/"))
+
+
 def read_msg_text(type_name: str, prefix_path: str | None = None) -> str:
     """The installed ``.msg`` text of one type (``share/<pkg>/msg/<Type>.msg``)."""
     full = normalize_type_name(type_name)
@@ -176,7 +189,55 @@ def lookup_definition(type_name: str, prefix_path: str | None = None) -> Message
     """Everything the recorder stores about a type: full text, hash, header position."""
     full = normalize_type_name(type_name)
     text = full_definition_text(full, prefix_path)
-    first = _first_field_type(read_msg_text(full, prefix_path))
-    header_first = first in ("std_msgs/Header", "std_msgs/msg/Header") or (
-        first == "Header" and not full.startswith("std_msgs/"))
+    header_first = starts_with_header(read_msg_text(full, prefix_path), full)
     return MessageDefinition(full, text, read_type_hash(full, prefix_path), header_first)
+
+
+def types_from_schema(get_types_from_msg: Callable[[str, str], dict], text: str, type_name: str) -> dict:
+    """The rosbags type definitions of a ``ros2msg`` schema (the layout of the module docstring).
+
+    Parameters
+    ----------
+    get_types_from_msg : callable
+        ``rosbags.typesys.get_types_from_msg`` (passed in: rosbags is imported by the caller,
+        only when it decodes or encodes).
+    text : str
+        The schema: the type's ``.msg`` text, then each nested type after a line of 80
+        ``=`` and a line ``MSG: pkg/Type``.
+    type_name : str
+        The schema's type, ``pkg/Type`` or ``pkg/msg/Type``.
+
+    Returns
+    -------
+    dict
+        Type name -> rosbags definition, for ``typestore.register``.
+
+    Raises
+    ------
+    ValueError
+        A nested definition without its ``MSG:`` line.
+    """
+    types: dict = {}
+    parts = text.split("\n" + SEPARATOR + "\n")
+    types.update(get_types_from_msg(parts[0], normalize_type_name(type_name)))
+    for part in parts[1:]:
+        first, _, body = part.partition("\n")
+        if not first.startswith("MSG: "):
+            raise ValueError(f"nested definition without 'MSG: ' line: {first[:40]!r}")
+        types.update(get_types_from_msg(body, normalize_type_name(first[5:].strip())))
+    return types
+
+
+def message_class(type_name: str) -> Any:
+    """The generated Python class of ``pkg/msg/Type`` (imports ``pkg.msg``).
+
+    Raises
+    ------
+    UnknownMessageTypeError
+        The name is malformed, or the package or the type is not importable.
+    """
+    package, namespace, name = normalize_type_name(type_name).split("/")
+    try:
+        return getattr(importlib.import_module(f"{package}.{namespace}"), name)
+    except (ImportError, AttributeError) as exc:
+        raise UnknownMessageTypeError(f"message type '{type_name}' is not importable: {exc}") from exc

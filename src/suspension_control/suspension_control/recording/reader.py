@@ -3,10 +3,10 @@
 :func:`read_bag` scans the file record by record instead of trusting its summary, so
 that a file whose writer was killed (no summary, no footer, a half-written last chunk)
 or with a corrupt chunk still gives every complete chunk, with warnings that say what
-was lost. :func:`recover_bag` rewrites such a file as a complete one (then rosbag2 and
-rosbags, which need the footer, read it too). Messages are decoded from the schemas
-embedded in the file (rosbags' type system), so no ROS installation is needed.
-Plain Python, no ROS import.
+was lost. :func:`~suspension_control.recording.recover.recover_bag` rewrites such a file
+as a complete one (then rosbag2 and rosbags, which need the footer, read it too).
+Messages are decoded from the schemas embedded in the file (rosbags' type system), so no
+ROS installation is needed. Plain Python, no ROS import.
 """
 from __future__ import annotations
 
@@ -24,7 +24,7 @@ from mcap.data_stream import ReadDataStream
 from mcap.opcode import Opcode
 from mcap.records import Channel, Chunk, Message, Metadata, Schema, Statistics
 
-from .definitions import MessageDefinition, normalize_type_name
+from .definitions import normalize_type_name, types_from_schema
 from .qos import QosProfile, qos_profiles_from_yaml
 
 MAGIC = b"\x89MCAP0\r\n"
@@ -343,70 +343,6 @@ def read_bag(path: str | Path, topics: Sequence[str] | None = None, *, strict: b
     return bag
 
 
-def recover_bag(source: str | Path, destination: str | Path, *, overwrite: bool = False) -> Bag:
-    """Rewrite the readable part of a damaged bag as a complete MCAP file.
-
-    The output gets the same topics, schemas, QoS and messages (every complete chunk of the
-    source) and a fresh summary, footer and rosbag2 metadata, so that rosbag2, rosbags
-    and Foxglove open it. It is written to a temporary file in the destination's folder
-    and renamed only when complete: ``destination`` is either absent or whole, never half
-    written. The source is only read. Returns what was read from the source (its
-    ``problems`` say what was lost).
-
-    Raises
-    ------
-    BagReadError
-        The source is unreadable, the destination is the source, or the destination
-        exists and ``overwrite`` is False.
-    BagWriteError
-        Writing the destination failed (e.g. :class:`~.writer.BagWriteFailed` for a full
-        disk); no destination file is left behind.
-    """
-    import os
-    import secrets
-
-    from .writer import BagWriter  # the writer imports this module's siblings only
-
-    source, destination = Path(source), Path(destination)
-    if source.exists() and destination.exists() and os.path.samefile(source, destination):
-        raise BagReadError(f"{destination}: is the file being recovered (give another output file)")
-    if destination.exists() and not overwrite:
-        raise BagReadError(f"{destination}: file exists (pass overwrite=True to replace it)")
-    bag = read_bag(source)
-    # A fresh name in the destination's folder (so that the rename is atomic), created
-    # exclusively by the writer.
-    temporary = destination.with_name(f".{destination.name}.{secrets.token_hex(4)}.partial")
-    writer = BagWriter(temporary, flush_interval_s=0)
-    try:
-        try:
-            for topic in bag.topics.values():
-                if not topic.type_name:
-                    continue
-                header_first = _header_first(topic.schema_text)
-                writer.add_topic(topic.name, topic.type_name, topic.offered_qos,
-                                 MessageDefinition(normalize_type_name(topic.type_name), topic.schema_text,
-                                                   topic.type_hash, header_first))
-            for message in bag.messages:
-                if message.topic in writer.topics:
-                    writer.write(message.topic, message.data, message.log_time_ns, message.publish_time_ns)
-        finally:
-            writer.close({"recovered_from": str(source)})
-        if destination.exists() and not overwrite:  # appeared while we wrote: still never replaced
-            raise BagReadError(f"{destination}: file exists (pass overwrite=True to replace it)")
-        temporary.replace(destination)
-    finally:
-        temporary.unlink(missing_ok=True)
-    return bag
-
-
-def _header_first(schema_text: str) -> bool:
-    for line in schema_text.splitlines():
-        line = line.split("#", 1)[0].strip()
-        if line:
-            return line.split()[0] in ("std_msgs/Header", "std_msgs/msg/Header", "Header")
-    return False
-
-
 # -- decoding ---------------------------------------------------------------------
 class MessageDecoder:
     """Decode CDR messages of a bag with the schemas embedded in it (rosbags type system)."""
@@ -426,7 +362,7 @@ class MessageDecoder:
                                                 f"{topic.schema_encoding!r} is not cdr / ros2msg")
                 continue
             try:
-                types = _types_from_schema(get_types_from_msg, topic.schema_text, topic.type_name)
+                types = types_from_schema(get_types_from_msg, topic.schema_text, topic.type_name)
                 self._store.register(types)
                 name = normalize_type_name(topic.type_name)
                 store = self._store
@@ -445,18 +381,3 @@ class MessageDecoder:
             raise BagReadError(f"cannot decode topic {message.topic}: "
                                f"{self.unsupported.get(message.topic, 'unknown topic')}")
         return decoder(message.data)
-
-
-def _types_from_schema(get_types_from_msg: Callable[[str, str], dict], text: str, type_name: str) -> dict:
-    """Split a ros2msg schema into its definitions and parse each with rosbags."""
-    types: dict = {}
-    name = normalize_type_name(type_name)
-    separator = "=" * 80
-    parts = text.split("\n" + separator + "\n")
-    types.update(get_types_from_msg(parts[0], name))
-    for part in parts[1:]:
-        first, _, body = part.partition("\n")
-        if not first.startswith("MSG: "):
-            raise ValueError(f"nested definition without 'MSG: ' line: {first[:40]!r}")
-        types.update(get_types_from_msg(body, normalize_type_name(first[5:].strip())))
-    return types

@@ -13,7 +13,7 @@ What makes the file readable by rosbag2 (Jazzy), Foxglove, rosbags and mcap_ros2
 The file is written in place under its final name (no temporary name): a recorder
 killed hard (SIGKILL, power cut of the process) then leaves a file whose complete
 chunks are readable (:func:`suspension_control.recording.reader.read_bag` reads it,
-with a warning; :func:`~suspension_control.recording.reader.recover_bag` rewrites it
+with a warning; :func:`~suspension_control.recording.recover.recover_bag` rewrites it
 complete). The open chunk is closed at least every ``flush_interval_s``, so a hard kill
 loses at most that much data. A write that fails (disk full, file size limit, I/O
 error) closes the file valid with the chunks that reached it and raises
