@@ -165,7 +165,8 @@ def progress_cost(folder: Path, messages: int = 20000, repeats: int = 3) -> None
     from rclpy.serialization import serialize_message
     from suspension_msgs.msg import PlantMeasurement, RecorderProgress
 
-    from suspension_control.nodes.recorder_node import PROGRESS_QOS, RecorderNode
+    from suspension_control.nodes.recorder_node import RecorderNode
+    from suspension_ros.qos import PROGRESS_QOS
 
     context = Context()
     rclpy.init(context=context, domain_id=claim_domain_id())

@@ -286,7 +286,8 @@ RECORDER_REFUSALS = [
     ("out of range", lambda d: ["-p", "qos_depth:=0"], r"qos_depth out of range"),
     ("bad progress period", lambda d: ["-p", "progress_every_messages:=0"], r"progress_every_messages out of range"),
     ("wrong type", lambda d: ["-p", "qos_depth:=many"], r"parameter 'qos_depth' to 'many'"),
-    ("bad choice", lambda d: ["-p", "compression:=gzip"], r"parameter 'compression': must be zstd, lz4 or none"),
+    ("bad choice", lambda d: ["-p", "compression:=gzip"],
+     r"parameter 'compression': 'gzip' is not one of zstd, lz4, none"),
     ("output under a file", lambda d: ["-p", f"output_path:={_write(d / 'a_file', 'x')}/run.mcap"],
      r"parameter 'output_path': .*a_file/run\.mcap: folder .*a_file: (is a file|cannot write there)"),
 ]
@@ -315,7 +316,8 @@ def test_recorder_refuses_a_read_only_folder(tmp_path: Path, start_process) -> N
         proc = start_process(recorder_cmd(folder / "run.mcap"), name="recorder")
         assert proc.wait(timeout=60) == 2, proc.output()
         line = _only_line(proc.output())
-        assert line.startswith(f"recorder: error: parameter 'output_path': {folder / 'run.mcap'}: folder {folder}: ")
+        assert line.startswith(f"recorder: error: refusing to start: parameter 'output_path': {folder / 'run.mcap'}: "
+                               f"folder {folder}: ")
         assert line.endswith("Read-only file system"), line
 
 
@@ -324,10 +326,11 @@ REPLAY_REFUSALS = [
                                               str(_write(d / "bad.yaml", "replay:\n  ros__parameters: [1,\n"))],
      r"replay: error: params file .*bad\.yaml: malformed YAML"),
     ("unknown parameter", lambda d, bag: [str(bag), "--ros-args", "-p", "bogus:=1"],
-     r"replay: error: unknown parameter 'bogus' for replay"),
+     r"replay: error: refusing to start: unknown parameter 'bogus' for replay"),
     ("bad value", lambda d, bag: [str(bag), "--rate", "0"], r"replay: error: .*rate out of range"),
-    ("missing bag", lambda d, bag: [str(d / "missing.mcap")], r"replay: error: bag .*missing\.mcap: No such file"),
-    ("device", lambda d, bag: ["/dev/zero"], r"replay: error: bag /dev/zero: not a regular file"),
+    ("missing bag", lambda d, bag: [str(d / "missing.mcap")],
+     r"replay: error: refusing to start: bag .*missing\.mcap: No such file"),
+    ("device", lambda d, bag: ["/dev/zero"], r"replay: error: refusing to start: bag /dev/zero: not a regular file"),
     ("not a bag", lambda d, bag: [str(_write(d / "text.mcap", "hello"))],
      r"replay: error: .*text\.mcap: not an MCAP file"),
 ]

@@ -448,7 +448,7 @@ def test_parameters_changed_at_run_time_are_checked(tmp_path: Path, rclpy_contex
         Parameter("output_path", value=str(tmp_path / "params.mcap")), Parameter("topics", value=list(TOPICS))])
     try:
         refused = node.set_parameters([Parameter("topics", value=["/other"])])[0]
-        assert not refused.successful and "cannot change while recording" in refused.reason
+        assert not refused.successful and "read-only" in refused.reason and "topics" in refused.reason
         assert not node.set_parameters([Parameter("stop_after_idle_s", value=-1.0)])[0].successful
         assert node.set_parameters([Parameter("flush_interval_s", value=2.0)])[0].successful
         assert node.bag.flush_interval_s == 2.0

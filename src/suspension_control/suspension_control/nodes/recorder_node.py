@@ -14,51 +14,68 @@ stops writing. A lockstep plant paces itself on it, so that no sample can be los
 queue before it reaches the bag. A write that fails (disk full) stops the recording: the
 bag is closed valid with the messages that reached the file, the progress says
 ``stopped`` with ``write_errors`` > 0, and the recorder exits 1 with one line.
+
+Its parameters are the table :data:`PARAMETERS` (declared, checked at start and at run
+time, and shown in docs/recording-analysis.md from it); only ``stop_after_idle_s`` and
+``flush_interval_s`` may change while it records.
 """
 from __future__ import annotations
 
 import array
-import importlib
 import signal
 import sys
 import threading
 import time
 from datetime import datetime, timezone
-from typing import Any, Sequence
+from typing import Any, Optional, Sequence
 
-import rclpy
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.duration import Duration
-from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from suspension_msgs.msg import RecorderProgress
 
-from suspension_core.cli import EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, check_output_file, print_error
-from suspension_ros.node_runner import init_ros, refuse_unknown_parameters
+from suspension_core.cli import EXIT_FAILURE, EXIT_OK, check_output_file, one_line, print_error
+from suspension_core.parameters import ParameterError, ParameterSpec, ParameterTable
+from suspension_ros.executors import EXECUTOR_KINDS, make_executor
+from suspension_ros.node_runner import run_node
+from suspension_ros.parameters import declare_table, guard_changes
 from suspension_ros.qos import PROGRESS_QOS
-from suspension_ros.executors import make_executor
 from suspension_control.recording import (BagSummary, BagWriteError, BagWriteFailed, BagWriter, QosProfile,
-                                          UnknownMessageTypeError, lookup_definition, normalize_type_name)
+                                          UnknownMessageTypeError, lookup_definition, message_class)
+from suspension_control.recording.mcap_file import COMPRESSIONS
 
+PROGRAM = "recorder"
 DEFAULT_TOPICS = ["/suspension/measurement", "/suspension/force_command", "/suspension/controller_status"]
 DEFAULT_TYPES = ["suspension_msgs/msg/PlantMeasurement", "suspension_msgs/msg/ForceCommand",
                  "suspension_msgs/msg/ControllerStatus"]
 DEFAULT_PROGRESS_TOPIC = "/suspension/recorder_progress"
-_RUNTIME_PARAMETERS = {"stop_after_idle_s", "flush_interval_s"}
 TICK_PERIOD_S = 0.1
 STOPPED_ACK_TIMEOUT_S = 1.0  # how long the last progress message may take to be acknowledged
 
-
-def message_class(type_name: str) -> Any:
-    """The Python class of ``pkg/msg/Type`` (imports ``pkg.msg``)."""
-    package, namespace, name = normalize_type_name(type_name).split("/")
-    try:
-        return getattr(importlib.import_module(f"{package}.{namespace}"), name)
-    except (ImportError, AttributeError) as exc:
-        raise UnknownMessageTypeError(f"message type '{type_name}' is not importable: {exc}") from exc
+#: The recorder's parameters (config/nodes/recording/recorder.yaml sets them).
+PARAMETERS = ParameterTable(PROGRAM, (
+    ParameterSpec("output_path", "", "Output .mcap file ('' = run_<UTC time>.mcap)", runtime=False),
+    ParameterSpec("overwrite", False, "Replace an existing output file (otherwise: refused, exit 2)", runtime=False),
+    ParameterSpec("topics", DEFAULT_TOPICS, "Topics to record (at least one, none empty, no duplicate)",
+                  runtime=False),
+    ParameterSpec("types", DEFAULT_TYPES, "Message type per topic (pkg/msg/Type); '' = discover from the graph "
+                  "once a publisher appears ([] = every one discovered)", runtime=False),
+    ParameterSpec("qos_depth", 1000, "Keep-last depth of the reliable subscriptions", 1, 100000, runtime=False),
+    ParameterSpec("stop_after_idle_s", 0.0, "Stop after this long without messages once some arrived [s]; "
+                  "0 = never", 0.0, 86400.0),
+    ParameterSpec("flush_interval_s", 0.5, "Close the open chunk at least this often [s] (bounds the loss on a "
+                  "hard kill); 0 = by size only", 0.0, 60.0),
+    ParameterSpec("compression", "zstd", "Chunk compression", choices=tuple(COMPRESSIONS), runtime=False),
+    ParameterSpec("executor", "events", "rclpy executor: 'events' (EventsExecutor, about 3x cheaper per message) "
+                  "or 'single' (SingleThreadedExecutor)", choices=EXECUTOR_KINDS, runtime=False),
+    ParameterSpec("chunk_size_bytes", 1024 * 1024, "Uncompressed chunk size [bytes]", 1024, 1 << 30, runtime=False),
+    ParameterSpec("progress_topic", DEFAULT_PROGRESS_TOPIC, "RecorderProgress topic (lockstep flow control); "
+                  "'' = do not publish progress", runtime=False),
+    ParameterSpec("progress_every_messages", 100, "Publish progress each time the messages written cross a "
+                  "multiple of this (and every 0.1 s)", 1, 1_000_000, runtime=False),
+))
 
 
 def qos_from_rclpy(profile: Any) -> QosProfile:
@@ -78,39 +95,44 @@ def qos_from_rclpy(profile: Any) -> QosProfile:
 
 
 class RecorderNode(Node):
-    """Record topics to an MCAP bag. Parameters: see config/nodes/recording/recorder.yaml."""
+    """Record topics to an MCAP bag. Parameters: :data:`PARAMETERS`.
 
-    def __init__(self, node_name: str = "recorder", **kwargs: Any) -> None:
+    Raises
+    ------
+    UsageError, ParameterError
+        An unknown parameter, a bad value, an unknown message type, an output that cannot
+        be written (exit code 2 in :func:`main`).
+    """
+
+    def __init__(self, node_name: str = PROGRAM, **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
-        self._declare_parameters()
-        refuse_unknown_parameters(self)
-        p = {name: self.get_parameter(name).value for name in (
-            "output_path", "overwrite", "topics", "types", "qos_depth", "stop_after_idle_s",
-            "flush_interval_s", "compression", "chunk_size_bytes", "executor", "progress_topic",
-            "progress_every_messages")}
-        if p["executor"] not in ("events", "single"):
-            raise ValueError(f"parameter 'executor': must be 'events' or 'single', got '{p['executor']}'")
-        if p["compression"] not in ("zstd", "lz4", "none"):
-            raise ValueError(f"parameter 'compression': must be zstd, lz4 or none, got '{p['compression']}'")
+        p = declare_table(self, PARAMETERS)
         topics, types = list(p["topics"]), list(p["types"])
         if not topics or any(not t for t in topics):
-            raise ValueError("parameter 'topics': give at least one topic name, none empty")
+            raise ParameterError("topics", "give at least one topic name, none empty")
         if len(set(topics)) != len(topics):
-            raise ValueError(f"parameter 'topics': duplicate topic in {topics}")
+            raise ParameterError("topics", f"duplicate topic in {topics}")
         if types and len(types) != len(topics):
-            raise ValueError(f"parameter 'types': {len(types)} types for {len(topics)} topics "
-                             "(give one per topic, '' to discover it)")
+            raise ParameterError("types", f"{len(types)} types for {len(topics)} topics "
+                                          "(give one per topic, '' to discover it)")
         types = types or [""] * len(topics)
         for type_name in types:  # fail now, not at the first message, on a bad type
             if type_name:
-                lookup_definition(type_name)
-                message_class(type_name)
+                try:
+                    lookup_definition(type_name)
+                    message_class(type_name)
+                except UnknownMessageTypeError as exc:
+                    raise ParameterError("types", one_line(exc)) from None
         output = p["output_path"] or datetime.now(timezone.utc).strftime("run_%Y%m%d_%H%M%S.mcap")
         check_output_file(output, "parameter 'output_path':")  # before any subscription
         self._stop_after_idle_s = float(p["stop_after_idle_s"])
-        self._bag = BagWriter(output, overwrite=bool(p["overwrite"]), compression=p["compression"],
-                              chunk_size_bytes=int(p["chunk_size_bytes"]),
-                              flush_interval_s=float(p["flush_interval_s"]))
+        try:
+            self._bag = BagWriter(output, overwrite=bool(p["overwrite"]), compression=p["compression"],
+                                  chunk_size_bytes=int(p["chunk_size_bytes"]),
+                                  flush_interval_s=float(p["flush_interval_s"]))
+        except BagWriteError as exc:  # an existing file without overwrite, a file that cannot be created
+            raise ParameterError("output_path", one_line(exc)) from None
+        self.executor_kind = p["executor"]  # the executor spin_recorder uses
         self._qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                                depth=int(p["qos_depth"]), durability=DurabilityPolicy.VOLATILE)
         self._sim_time = bool(self.get_parameter("use_sim_time").value)
@@ -135,62 +157,20 @@ class RecorderNode(Node):
         if p["progress_topic"]:
             self._progress_pub = self.create_publisher(RecorderProgress, p["progress_topic"], PROGRESS_QOS)
             self._progress = RecorderProgress(bag_path=str(self._bag.path), topics=topics)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        guard_changes(self, PARAMETERS, p, self._apply_changes)
         self._subscribe_known()
         self.create_timer(TICK_PERIOD_S, self._tick)
         self.get_logger().info(f"recording {topics} to {self._bag.path}")
 
     # -- parameters -------------------------------------------------------------------
-    def _declare_parameters(self) -> None:
-        def desc(text: str, **extra: Any) -> ParameterDescriptor:
-            return ParameterDescriptor(description=text, **extra)
-
-        def float_range(lo: float, hi: float) -> list[FloatingPointRange]:
-            return [FloatingPointRange(from_value=lo, to_value=hi)]
-
-        self.declare_parameter("output_path", "", desc("Output .mcap file ('' = run_<UTC time>.mcap)"))
-        self.declare_parameter("overwrite", False, desc("Replace an existing output file"))
-        self.declare_parameter("topics", DEFAULT_TOPICS, desc("Topics to record"))
-        self.declare_parameter("types", DEFAULT_TYPES, desc(
-            "Message type per topic (pkg/msg/Type); '' = discover from the graph"))
-        self.declare_parameter("qos_depth", 1000, desc(
-            "Keep-last depth of the reliable subscriptions", integer_range=[IntegerRange(
-                from_value=1, to_value=100000, step=1)]))
-        self.declare_parameter("stop_after_idle_s", 0.0, desc(
-            "Stop after this long without messages once some arrived [s]; 0 = never",
-            floating_point_range=float_range(0.0, 86400.0)))
-        self.declare_parameter("flush_interval_s", 0.5, desc(
-            "Close the open chunk at least this often [s] (bounds the loss on a hard kill); 0 = by size only",
-            floating_point_range=float_range(0.0, 60.0)))
-        self.declare_parameter("compression", "zstd", desc("Chunk compression: zstd, lz4 or none",
-                                                           additional_constraints="one of zstd, lz4, none"))
-        self.declare_parameter("executor", "events", desc(
-            "rclpy executor: 'events' (cheaper per message) or 'single' (SingleThreadedExecutor)",
-            additional_constraints="one of events, single"))
-        self.declare_parameter("chunk_size_bytes", 1024 * 1024, desc(
-            "Uncompressed chunk size [bytes]", integer_range=[IntegerRange(
-                from_value=1024, to_value=1 << 30, step=1)]))
-        self.declare_parameter("progress_topic", DEFAULT_PROGRESS_TOPIC, desc(
-            "RecorderProgress topic (lockstep flow control); '' = do not publish progress"))
-        self.declare_parameter("progress_every_messages", 100, desc(
-            "Publish progress each time the messages written cross a multiple of this (and every 0.1 s)",
-            integer_range=[IntegerRange(from_value=1, to_value=1_000_000, step=1)]))
-
-    def _on_set_parameters(self, params: list[Any]) -> SetParametersResult:
-        for param in params:
-            if param.name not in _RUNTIME_PARAMETERS:
-                if param.name == "use_sim_time":
-                    continue
-                return SetParametersResult(successful=False,
-                                           reason=f"'{param.name}' cannot change while recording")
-            if not isinstance(param.value, float) or param.value < 0.0:
-                return SetParametersResult(successful=False, reason=f"'{param.name}' must be a float >= 0")
-        for param in params:
-            if param.name == "stop_after_idle_s":
-                self._stop_after_idle_s = float(param.value)
-            elif param.name == "flush_interval_s" and hasattr(self, "_bag"):
-                self._bag.flush_interval_s = float(param.value)
-        return SetParametersResult(successful=True)
+    def _apply_changes(self, changes: dict[str, Any]) -> Optional[str]:
+        """A run-time change the table accepted (``stop_after_idle_s``, ``flush_interval_s``): applied."""
+        for name, value in changes.items():
+            if name == "stop_after_idle_s":
+                self._stop_after_idle_s = float(value)
+            elif name == "flush_interval_s":
+                self._bag.flush_interval_s = float(value)
+        return None
 
     # -- subscriptions ----------------------------------------------------------------
     def _subscribe_known(self) -> None:
@@ -343,7 +323,7 @@ def spin_recorder(node: RecorderNode, duration_s: float | None = None,
                   stop_event: threading.Event | None = None) -> BagSummary:
     """Spin ``node`` until it stops by itself, ``duration_s`` passes, ``stop_event`` is set or
     the context shuts down (Ctrl-C, SIGTERM); then close the bag and return its summary."""
-    executor = make_executor(node.context, node.get_parameter("executor").value)
+    executor = make_executor(node.context, node.executor_kind)
     executor.add_node(node)
     deadline = None if duration_s is None else time.monotonic() + duration_s
     try:
@@ -396,37 +376,26 @@ def _stop_on_signals(stop: threading.Event) -> None:
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``ros2 run suspension_control recorder``; exit codes of :mod:`suspension_core.cli`."""
-    program = "recorder"
     stop = threading.Event()
-    try:
-        init_ros(args, signal_handler_options=SignalHandlerOptions.NO)
-    except UsageError as exc:
-        print_error(program, exc)
-        return EXIT_USAGE
-    _stop_on_signals(stop)
-    node = None
-    try:
-        node = RecorderNode()
-    except (UsageError, ValueError, UnknownMessageTypeError, BagWriteError, ParameterException) as exc:
-        print_error(program, exc)
-        return EXIT_USAGE
-    finally:
-        if node is None:
-            rclpy.try_shutdown()
-    try:
+
+    def make_node() -> RecorderNode:
+        _stop_on_signals(stop)  # rclpy's own handlers are off (below)
+        return RecorderNode()
+
+    def run(node: RecorderNode) -> int:
         summary = spin_recorder(node, stop_event=stop)
         if node.failure is not None:
-            print_error(program, node.failure)
+            print_error(PROGRAM, node.failure)
             return EXIT_FAILURE
-        print(f"{program}: {node.stop_reason or 'stopped'}\n{summary.format()}", flush=True)
+        print(f"{PROGRAM}: {node.stop_reason or 'stopped'}\n{summary.format()}", flush=True)
         if node.write_errors:
-            print_error(program, f"{node.bag.path}: {node.write_errors} messages could not be written "
+            print_error(PROGRAM, f"{node.bag.path}: {node.write_errors} messages could not be written "
                                  "(see the log)")
             return EXIT_FAILURE
         return EXIT_OK
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+
+    return run_node(PROGRAM, make_node, args, run=run,
+                    init_options={"signal_handler_options": SignalHandlerOptions.NO})
 
 
 if __name__ == "__main__":

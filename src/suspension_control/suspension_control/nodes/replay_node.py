@@ -4,7 +4,8 @@
 publishes the recorded serialized messages as they were received (receive-time order and
 spacing, divided by ``--rate``), optionally with ``/clock``. Replaying only the
 measurements drives a controller node open loop; record its commands with the recorder
-to compare a new controller configuration with the recorded run.
+to compare a new controller configuration with the recorded run. Its parameters are the
+table :data:`PARAMETERS` (the command-line options set them too), all fixed at start.
 """
 from __future__ import annotations
 
@@ -16,10 +17,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import rclpy
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.duration import Duration
-from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -28,13 +26,33 @@ from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock
 
 from suspension_core.cli import (EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, check_input_file, check_params_files,
-                                 print_error)
-from suspension_ros.node_runner import init_ros, refuse_unknown_parameters
-from suspension_control.nodes.recorder_node import message_class
-from suspension_control.recording import BagReadError, UnknownMessageTypeError, read_bag
+                                 one_line, print_error)
+from suspension_core.parameters import ParameterError, ParameterSpec, ParameterTable
+from suspension_ros.node_runner import run_node
+from suspension_ros.parameters import declare_table, guard_changes
+from suspension_control.recording import BagReadError, UnknownMessageTypeError, message_class, read_bag
 from suspension_control.recording.playback import PlaybackError, ScheduledMessage, playback_schedule
 
+PROGRAM = "replay"
 DELIVERY_TIMEOUT_S = 10.0  # after the last message: how long reliable subscribers may take to have it all
+
+#: The replay's parameters (config/nodes/recording/replay.yaml; the command-line options set them too).
+PARAMETERS = ParameterTable(PROGRAM, (
+    ParameterSpec("bag_path", "", "MCAP file to replay (or the first argument)", runtime=False),
+    ParameterSpec("rate", 1.0, "Playback speed factor (--rate)", 0.01, 100.0, runtime=False),
+    ParameterSpec("start_offset_s", 0.0, "Skip this much of the beginning [s] (--start-offset)", 0.0, 1e6,
+                  runtime=False),
+    ParameterSpec("topics", [""], "Topics to replay ([''] = all) (--topics)", runtime=False),
+    ParameterSpec("clock_hz", 0.0, "Publish /clock at this rate [Hz]; 0 = none (--clock)", 0.0, 10000.0,
+                  runtime=False),
+    ParameterSpec("clock_source", "log", "/clock time: the receive time (log, as rosbag2) or the latest header "
+                  "stamp (header) (--clock-source)", choices=("log", "header"), runtime=False),
+    ParameterSpec("qos_depth", 1000, "Keep-last depth of the publishers", 1, 100000, runtime=False),
+    ParameterSpec("wait_for_subscribers", 0, "Wait until each publisher has this many subscribers "
+                  "(--wait-for-subscribers)", 0, 100, runtime=False),
+    ParameterSpec("startup_timeout_s", 10.0, "Longest wait for subscribers [s]", 0.0, 3600.0, runtime=False),
+    ParameterSpec("start_delay_s", 0.5, "Pause before the first message [s] (--delay)", 0.0, 60.0, runtime=False),
+))
 
 
 @dataclass
@@ -59,19 +77,22 @@ class ReplaySummary:
 
 
 class ReplayNode(Node):
-    """Publishers for a bag's topics; :meth:`play` sends the messages. Parameters: config/nodes/recording/replay.yaml."""
+    """Publishers for a bag's topics; :meth:`play` sends the messages. Parameters: :data:`PARAMETERS`.
 
-    def __init__(self, node_name: str = "replay", **kwargs: Any) -> None:
+    Raises
+    ------
+    UsageError, ParameterError
+        An unknown parameter, a bad value, no bag or one that is not a readable file
+        (exit code 2 in :func:`main`).
+    BagReadError, PlaybackError
+        The bag cannot be read, or holds nothing to replay with these parameters.
+    """
+
+    def __init__(self, node_name: str = PROGRAM, **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
-        self._declare_parameters()
-        refuse_unknown_parameters(self)
-        p = {n: self.get_parameter(n).value for n in (
-            "bag_path", "rate", "start_offset_s", "topics", "clock_hz", "clock_source", "qos_depth",
-            "wait_for_subscribers", "startup_timeout_s", "start_delay_s")}
+        p = declare_table(self, PARAMETERS)
         if not p["bag_path"]:
-            raise ValueError("no bag given (parameter 'bag_path' or the first argument)")
-        if p["clock_source"] not in ("log", "header"):
-            raise ValueError(f"parameter 'clock_source': must be 'log' or 'header', got '{p['clock_source']}'")
+            raise ParameterError("bag_path", "no bag given (this parameter or the first argument)")
         self.params = p
         check_input_file(p["bag_path"], "bag")
         with warnings.catch_warnings(record=True) as caught:
@@ -94,29 +115,7 @@ class ReplayNode(Node):
         skipped = {s.message.topic for s in self.schedule} - set(self._topic_publishers)
         self.schedule = [s for s in self.schedule if s.message.topic not in skipped]
         self._clock_pub = self.create_publisher(Clock, "/clock", 10) if p["clock_hz"] > 0 else None
-        self.add_on_set_parameters_callback(
-            lambda params: SetParametersResult(successful=False, reason="replay parameters are fixed at start"))
-
-    def _declare_parameters(self) -> None:
-        def desc(text: str, lo: float | None = None, hi: float | None = None, integer: bool = False) -> Any:
-            d = ParameterDescriptor(description=text)
-            if lo is not None and integer:
-                d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
-            elif lo is not None:
-                d.floating_point_range = [FloatingPointRange(from_value=lo, to_value=hi)]
-            return d
-
-        self.declare_parameter("bag_path", "", desc("MCAP file to replay"))
-        self.declare_parameter("rate", 1.0, desc("Playback speed factor", 0.01, 100.0))
-        self.declare_parameter("start_offset_s", 0.0, desc("Skip this much of the beginning [s]", 0.0, 1e6))
-        self.declare_parameter("topics", [""], desc("Topics to replay ([''] = all)"))
-        self.declare_parameter("clock_hz", 0.0, desc("Publish /clock at this rate; 0 = none", 0.0, 10000.0))
-        self.declare_parameter("clock_source", "log", desc("/clock time: 'log' (receive time) or 'header'"))
-        self.declare_parameter("qos_depth", 1000, desc("Keep-last depth of the publishers", 1, 100000, True))
-        self.declare_parameter("wait_for_subscribers", 0, desc(
-            "Wait until each publisher has this many subscribers", 0, 100, True))
-        self.declare_parameter("startup_timeout_s", 10.0, desc("Longest wait for subscribers [s]", 0.0, 3600.0))
-        self.declare_parameter("start_delay_s", 0.5, desc("Pause before the first message [s]", 0.0, 60.0))
+        guard_changes(self, PARAMETERS, p)  # all read-only: every change refused, naming it
 
     def _qos_for(self, info: Any) -> QoSProfile:
         offered = info.offered_qos[0] if info.offered_qos else None
@@ -221,16 +220,15 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``ros2 run suspension_control replay``; exit codes of :mod:`suspension_core.cli`."""
-    program = "replay"
     argv = sys.argv if args is None else args
     try:
         check_params_files(argv)  # remove_ros_args parses them too, with a traceback for a bad one
         plain = remove_ros_args(argv)
     except UsageError as exc:
-        print_error(program, exc)
+        print_error(PROGRAM, exc)
         return EXIT_USAGE
     except Exception as exc:  # RCLInvalidROSArgsError: a --ros-args list rcl cannot take
-        print_error(program, f"cannot parse the ROS arguments: {exc}")
+        print_error(PROGRAM, f"cannot parse the ROS arguments: {exc}")
         return EXIT_USAGE
     options = build_parser().parse_args(plain[1:])
     overrides = []
@@ -240,31 +238,27 @@ def main(args: list[str] | None = None) -> int:
                         ("start_delay_s", options.delay)):
         if value is not None:
             overrides.append(Parameter(name, value=value))
-    try:
-        init_ros(argv)
-    except UsageError as exc:
-        print_error(program, exc)
-        return EXIT_USAGE
-    node = None
-    code = EXIT_OK
-    try:
-        node = ReplayNode(parameter_overrides=overrides)
-        summary = node.play()
+
+    def make_node() -> ReplayNode:
+        try:
+            return ReplayNode(parameter_overrides=overrides)
+        except (BagReadError, PlaybackError, UnknownMessageTypeError) as exc:  # bad input: refused, exit 2
+            raise UsageError(one_line(exc)) from None
+
+    def run(node: ReplayNode) -> int:
+        try:
+            summary = node.play()
+        except (KeyboardInterrupt, ExternalShutdownException):
+            print(f"{PROGRAM}: interrupted", flush=True)
+            return EXIT_OK
         print(summary.format(), flush=True)
         if summary.unacknowledged:
-            print_error(program, f"not every message reached the subscribers of {', '.join(summary.unacknowledged)} "
+            print_error(PROGRAM, f"not every message reached the subscribers of {', '.join(summary.unacknowledged)} "
                                  f"within {DELIVERY_TIMEOUT_S:g} s after the last one")
-            code = EXIT_FAILURE
-    except (KeyboardInterrupt, ExternalShutdownException):
-        print("replay: interrupted", flush=True)
-    except (UsageError, ValueError, BagReadError, PlaybackError, ParameterException) as exc:
-        print_error(program, exc)
-        code = EXIT_USAGE
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+            return EXIT_FAILURE
+        return EXIT_OK
+
+    return run_node(PROGRAM, make_node, argv, run=run)
 
 
 if __name__ == "__main__":
