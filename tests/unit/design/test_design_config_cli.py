@@ -27,6 +27,12 @@ VEHICLE = str(REPO / "config" / "vehicle" / "renault_scenic.yaml")
     ("lti_comfort", lambda d: d["discretization"].update(sample_time_s=0.0), "design.discretization.sample_time_s"),
     ("lti_comfort", lambda d: d["discretization"].update(method="euler"), "design.discretization.method"),
     ("lti_comfort", lambda d: d.update(scheduling={"parameters": {"rho1": [0.1, 0.9]}}), "design.rho"),
+    ("lti_comfort", lambda d: d.update(vehicle_file="none.yaml"), "design.vehicle_file"),
+    ("lti_comfort", lambda d: d["synthesis"].update(gamma_relaxatoin=0.1), "design.synthesis.gamma_relaxatoin"),
+    ("lti_comfort", lambda d: d.update(weigths=d.pop("weights")), "design.weigths"),
+    ("lpv", lambda d: d["scheduling"].update(rho1=0.0), "design.scheduling.rho1"),
+    ("lpv", lambda d: d["scheduling"].update(rho2={"at_min": 1.0}), "design.scheduling.rho2.at_max"),
+    ("lpv", lambda d: d["scheduling"]["parameters"].update(theta=[0.0, float("nan")]), "design.scheduling.parameters.theta"),
 ])
 def test_bad_design_names_the_field(tmp_path: Path, name, edit, field, edited_design) -> None:
     path = edited_design(tmp_path, name, edit)
