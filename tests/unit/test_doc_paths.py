@@ -31,9 +31,11 @@ Tokens may be patterns: ``*`` and a ``<placeholder>`` match any name
 any folders, ``{a,b}`` each alternative (every one must exist), ``{name}`` (an f-string
 field) any name; a pattern resolves when it matches at least one file. Paths under
 :data:`GENERATED` (build output, outside the repository's files) are not checked, nor the
-few example names of :data:`NOT_PATHS`. A message type (``suspension_msgs/msg/ForceCommand``)
-or a format name (``suspension_control/vertex_controllers``) has no file extension and is
-no path. This file's own examples are not scanned.
+few example names of :data:`NOT_PATHS` and files named ``none``, ``missing`` or ``nothing``
+(:data:`MISSING_ON_PURPOSE`: a test's or an example's file that must not exist). A
+message type (``suspension_msgs/msg/ForceCommand``) or a format name
+(``suspension_control/vertex_controllers``) has no file extension and is no path. This
+file's own examples are not scanned.
 """
 from __future__ import annotations
 
@@ -55,9 +57,10 @@ OUTPUT_NAMES = ("report.md", "kpis.md")
 #: Names that look like repository paths but name no file on purpose.
 NOT_PATHS = {
     "config/a.yaml": "a file of the temporary tree of the path-policy test (tests/unit/plant/)",
-    "config/none.yaml": "the missing file of the same test",
     "config/scenarios/x.yaml": "the file of an example error message (docs/plant.md)",
 }
+#: File names (without extension) that name a deliberately missing file, in any folder.
+MISSING_ON_PURPOSE = ("none", "missing", "nothing")
 #: File extensions of the files a package path may name.
 PACKAGE_FILE_SUFFIXES = (".py", ".xml", ".msg", ".yaml", ".txt", ".cfg")
 
@@ -106,7 +109,7 @@ def _exists(base: Path, pattern: str) -> bool:
 
 def _resolves(token: str) -> bool | None:
     """True/False for a cited repository or package path, None when the token is no path."""
-    if token in NOT_PATHS:
+    if token in NOT_PATHS or Path(token).stem in MISSING_ON_PURPOSE:
         return None
     if token.startswith(ROOTS):
         if token.startswith(GENERATED):
@@ -239,9 +242,10 @@ def test_markdown_links_are_resolved_from_the_file_and_their_text_is_not_a_bare_
 
 
 @pytest.mark.parametrize("token, resolves", [
-    ("docs/method.md", True), ("docs/nothing.md", False), ("config/controllers/*.yaml", True),
+    ("docs/method.md", True), ("docs/absent.md", False), ("config/controllers/*.yaml", True),
+    ("config/scenarios/none.yaml", None),
     ("config/design/<name>.yaml", True), ("config/nodes/{plant,controller}/", True),
-    ("config/nodes/{plant,nothing}/", False), ("config/.../lpv.yaml", True),
+    ("config/nodes/{plant,absent}/", False), ("config/.../lpv.yaml", True),
     ("src/<package>/<package>/**.py", True), ("config/nodes/controller/{name}.yaml", True),
 ])
 def test_patterns(token, resolves) -> None:
