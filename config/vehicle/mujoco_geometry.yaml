@@ -1,5 +1,5 @@
 # Geometry and parameters of the MuJoCo multi-body quarter car (double wishbone).
-# Loaded by quarter_car_sim.models.mujoco_backend (MujocoBackend, make_backend("mujoco", ...)).
+# Loaded by quarter_car_sim.models.corner_geometry; the MuJoCo backend (make_backend("mujoco", ...)) builds from it.
 # The masses, the spring/damper rates at the wheel and the tire stiffness come from the
 # vehicle file (config/vehicle/*.yaml); this file holds what the 2-DOF model has not.
 #
