@@ -1,4 +1,4 @@
-# LPV H-infinity controller scheduled by the deflection (method.md Sections 4-5). The
+# LPV H-infinity controller scheduled by the deflection (docs/method.md Sections 4-5). The
 # scheduled value is the file's parameter theta (config/design/lpv.yaml; rho_min/rho_max,
 # and rho in ForceCommand/ControllerStatus, are theta): theta = 1 (comfort end, rho = (0.6,
 # 0.1)) while the deflection expected 30 ms ahead, |z_def + 0.03 z_def'|, is at most 65 %
