@@ -27,7 +27,7 @@ from suspension_core.discretize import METHODS, discretize, sampled_loop, spectr
 from suspension_core.errors import ConfigError
 from suspension_core.fields import finite_number
 from suspension_core.linear_models import CONTROLLER_INPUTS, controller_loop, measured_rows, quarter_car
-from suspension_core.polytope import polytope_weights, vertex_coordinates
+from suspension_core.polytope import blend_systems, polytope_weights, vertex_coordinates
 from suspension_core.state_space import StateSpace
 from suspension_core.vehicle import VehicleParameters
 from suspension_core.yaml_io import load_yaml_file
@@ -135,9 +135,7 @@ class VertexControllerSet:
             B and D with one column per entry of :attr:`inputs`.
         """
         alpha = polytope_weights(np.asarray(rho, dtype=float), self.bounds)
-        mats = [getattr(v, form) for v in self.vertices]
-        return StateSpace(*(sum(a * getattr(m, name) for a, m in zip(alpha, mats))
-                                    for name in ("A", "B", "C", "D")))
+        return blend_systems([getattr(v, form) for v in self.vertices], alpha)
 
     def vehicle(self) -> VehicleParameters:
         """The nominal vehicle the controllers were designed on (from ``metadata.vehicle``)."""

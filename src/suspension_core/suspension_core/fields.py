@@ -83,7 +83,7 @@ class MappingFields:
         return value
 
     def finish(self) -> None:
-        unknown = sorted(set(self.data) - self.used)
+        unknown = sorted(set(self.data) - self.used, key=str)  # keys may be numbers too
         if unknown:
             raise ConfigError(self.source, f"{self.prefix}.{unknown[0]}",
                               f"unknown field (known: {', '.join(sorted(self.used))})")

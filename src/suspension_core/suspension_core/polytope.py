@@ -6,7 +6,11 @@ Plain numpy, no ROS.
 """
 from __future__ import annotations
 
+from typing import Sequence
+
 import numpy as np
+
+from suspension_core.state_space import StateSpace
 
 
 def vertex_coordinates(bounds: np.ndarray) -> np.ndarray:
@@ -61,3 +65,15 @@ def polytope_weights(rho: np.ndarray, bounds: np.ndarray) -> np.ndarray:
         for j in range(n):
             weights[i] *= t[j] if (i >> j) & 1 else 1.0 - t[j]
     return weights
+
+
+def blend_systems(systems: Sequence[StateSpace], weights: Sequence[float]) -> StateSpace:
+    """The weighted sum ``sum_i w_i [A_i B_i; C_i D_i]`` of vertex systems of one shape.
+
+    With the weights of :func:`polytope_weights` it is the LPV system frozen at a
+    scheduling point (the blend the vertex-controller file and the LPV verification use).
+    """
+    if len(systems) != len(weights):
+        raise ValueError(f"{len(systems)} systems but {len(weights)} weights")
+    return StateSpace(*(sum(w * getattr(system, name) for w, system in zip(weights, systems))
+                        for name in ("A", "B", "C", "D")))

@@ -12,7 +12,8 @@ from suspension_core.controller_file import load_vertex_controllers
 from suspension_control.design.criterion import V_COMFORT, V_ROADHOLDING, controller_terms, passive_terms
 from suspension_control.design.design_config import load_design
 from suspension_control.design.hinf_norm import frequency_response
-from suspension_control.design.interpolated import (blend, common_lyapunov_margin, output_blend_vertices,
+from suspension_core.polytope import blend_systems
+from suspension_control.design.interpolated import (common_lyapunov_margin, output_blend_vertices,
                                                     require_stable_ends)
 from suspension_control.design.lmi import SynthesisError, closed_loop, synthesize_lti, synthesize_polytopic
 from suspension_core.linear_models import controller_loop
@@ -133,7 +134,7 @@ def test_output_blend_vertices_blend_the_outputs() -> None:
     ks = [StateSpace(-np.eye(2) * (i + 1), rng.standard_normal((2, 2)), rng.standard_normal((1, 2)),
                      rng.standard_normal((1, 2))) for i in range(2)]
     vertices = output_blend_vertices(ks)
-    mixed = blend(vertices, [0.3, 0.7])
+    mixed = blend_systems(vertices, [0.3, 0.7])
     omega = np.array([0.5, 3.0])
     expected = 0.3 * frequency_response(ks[0], omega) + 0.7 * frequency_response(ks[1], omega)
     np.testing.assert_allclose(frequency_response(mixed, omega), expected, rtol=1e-12)

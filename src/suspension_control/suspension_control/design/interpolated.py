@@ -30,9 +30,11 @@ import cvxpy as cp
 import numpy as np
 import scipy.linalg
 
+from suspension_core.polytope import blend_systems
+from suspension_core.state_space import StateSpace
+
 from .hinf_norm import hinf_norm
 from .lmi import SynthesisError, closed_loop
-from suspension_core.state_space import StateSpace
 from .weights import GeneralizedPlant
 
 #: Frozen-rho verification grid (points over the parameter range, vertices included).
@@ -71,11 +73,6 @@ def require_stable_ends(controllers: Sequence[StateSpace]) -> None:
         if not pole < 0.0:
             raise SynthesisError(f"the vertex {i} controller is unstable itself (pole with real part {pole:.4g} 1/s), "
                                  "so it cannot run beside the other one")
-
-
-def blend(vertices: Sequence[StateSpace], alpha: Sequence[float]) -> StateSpace:
-    """``sum_i alpha_i S_i`` of the vertex matrices."""
-    return StateSpace(*(sum(a * getattr(v, m) for a, v in zip(alpha, vertices)) for m in "ABCD"))
 
 
 @dataclass
@@ -127,7 +124,7 @@ def verify_interpolated(plant_at: Callable[[float], GeneralizedPlant], weights_a
     grid = np.linspace(bounds[0], bounds[1], FROZEN_GRID_POINTS)
     eigs, norm_rho, norms = [], [], []
     for index, rho in enumerate(grid):
-        loop = closed_loop(plant_at(float(rho)), blend(vertices, weights_at(float(rho))))
+        loop = closed_loop(plant_at(float(rho)), blend_systems(vertices, weights_at(float(rho))))
         eig = float(np.max(np.linalg.eigvals(loop.A).real))
         eigs.append(eig)
         if not eig < 0.0:
