@@ -27,7 +27,6 @@ import os
 import re
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -57,7 +56,7 @@ def bench_compute(updates: int, controller_file: str | None = None) -> None:
     values = yaml.safe_load((REPO / "config/nodes/controller/lpv.yaml").read_text())["controller_node"]["ros__parameters"]
     if controller_file:
         values["controller_file"] = controller_file
-    setup = build_controller(values, base_dir=REPO)
+    setup = build_controller(values)
     strategy = setup.strategy
     runtime = ControllerRuntime(setup.strategy, setup.settings)
     print(f"== compute per update ({setup.controller_file}, order {strategy.controller.order}, "
@@ -153,7 +152,6 @@ def loop_summary(label: str, periods: list[float], updates: int, missed: int) ->
 
 def bench_realtime(duration_s: float, controller_file: str | None = None) -> None:
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
 
     from suspension_control.nodes.controller_node import ControllerNode
     from suspension_ros.executors import make_executor

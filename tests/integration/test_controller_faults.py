@@ -372,7 +372,7 @@ def replay_runtime(measurements: dict, first: int, count: int) -> list[float]:
     """
     from suspension_control.runtime.configuration import build_controller
     from suspension_control.runtime.supervisor import ControllerRuntime
-    setup = build_controller(LPV_PARAMS, base_dir=REPO)
+    setup = build_controller(LPV_PARAMS)
     runtime = ControllerRuntime(setup.strategy, setup.settings)
     out = []
     for k in range(first, first + count):
@@ -384,7 +384,7 @@ def replay_runtime(measurements: dict, first: int, count: int) -> list[float]:
 def the_law_alone(measurements: dict, first: int, count: int) -> list[float]:
     """The strategy alone from a reset state at ``first``: its force clipped to the bound, state conditioned on it."""
     from suspension_control.runtime.configuration import build_controller
-    strategy = build_controller(LPV_PARAMS, base_dir=REPO).strategy
+    strategy = build_controller(LPV_PARAMS).strategy
     out = []
     for k in range(first, first + count):
         m = measurements[k]
@@ -559,7 +559,8 @@ def test_refusals_are_one_line_with_exit_2(start_process, tmp_path: Path, case: 
             "wrong_type": (["force_limit_n:=3000"], ["force_limit_n", "INTEGER"]),
             "out_of_range": (["force_limit_n:=1.0e9"], ["force_limit_n"]),
             "dev_zero_controller_file": (["controller_file:=/dev/zero"], ["/dev/zero", "character device"]),
-            "bad_controller_file": ([f"controller_file:={tmp_path / 'none.yaml'}"], ["none.yaml", "cannot read"]),
+            "bad_controller_file": ([f"controller_file:={tmp_path / 'none.yaml'}"],
+                                    ["parameter 'controller_file'", "none.yaml", "file not found"]),
         }[case]
     argv = ["ros2", "run", "suspension_control", "controller_node", "--ros-args", "--params-file", str(params)]
     for item in overrides:

@@ -6,7 +6,6 @@ reads ForceCommand and ControllerStatus, and calls the node's parameter services
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 import threading
 import time
@@ -40,7 +39,6 @@ def write_test_lpv_file(path: Path, gains_n_m: tuple[float, float] = (5000.0, 12
     from suspension_core.vehicle import VehicleParameters
     from suspension_core.controller_file import (ControllerVertex, VertexControllerSet, design_hash,
                                                  save_vertex_controllers)
-    from suspension_core.state_space import StateSpace
     from suspension_core.discretize import discretize
     from suspension_core.state_space import StateSpace
 
@@ -171,7 +169,7 @@ def stand_in(rclpy_context):
 @pytest.mark.parametrize("problem", ["missing", "corrupt", "wrong_strategy"])
 def test_refuses_to_start_with_a_bad_controller_file(start_process, tmp_path: Path, problem: str) -> None:
     if problem == "missing":
-        path, expect = tmp_path / "nowhere.yaml", ["nowhere.yaml", "cannot read"]
+        path, expect = tmp_path / "nowhere.yaml", ["parameter 'controller_file'", "nowhere.yaml", "file not found"]
         strategy = "lti"
     elif problem == "corrupt":
         path = tmp_path / "corrupt.yaml"

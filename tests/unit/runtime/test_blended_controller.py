@@ -164,7 +164,7 @@ def test_observer_anti_windup_on_the_shipped_lpv_controllers_keeps_the_state_con
     """The observer form on the design's own LPV file: auto's choice, and the steady-state mismatch it leaves."""
     from pathlib import Path
     from suspension_core.controller_file import load_vertex_controllers
-    from suspension_control.runtime.blended_controller import choose_anti_windup, observer_gains
+    from suspension_control.runtime.blended_controller import choose_anti_windup
     vertex_set = load_vertex_controllers(Path(__file__).resolve().parents[3] / "config/controllers/lpv.yaml")
     hanus_reason = conditioning_check(vertex_set)
     mode, _, note = choose_anti_windup(vertex_set, "auto")

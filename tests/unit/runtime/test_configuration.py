@@ -5,10 +5,11 @@ from pathlib import Path
 import pytest
 import yaml
 
-from suspension_control.runtime.configuration import (PARAMETERS, SPECS, BackgroundBuilder, SetupError,
-                                                      build_controller, jump_limit_samples)
-from suspension_core.parameters import check_runtime_change, check_value, runtime_envelope
+from suspension_control.runtime.configuration import (PARAMETERS, STRATEGY_BUILDERS, STRATEGY_NAMES,
+                                                      BackgroundBuilder, build_controller, jump_limit_samples)
 from suspension_control.runtime.strategies import HinfStrategy, LeakyIntegrator, PassiveStrategy, SkyhookStrategy
+from suspension_core.errors import ConfigError
+from suspension_core.parameters import ParameterError, check_runtime_change, check_value, runtime_envelope
 
 REPO = Path(__file__).resolve().parents[3]
 STRATEGY_FILES = {"passive": PassiveStrategy, "skyhook": SkyhookStrategy, "lti_comfort": HinfStrategy,
@@ -24,10 +25,10 @@ def params_of(name: str) -> dict:
 def test_shipped_params_files_build(name: str) -> None:
     values = params_of(name)
     for key, value in values.items():   # types exactly as declared: ROS refuses 3000 for a double
-        assert key in SPECS, key
-        assert type(value) is type(SPECS[key].default), (key, value)
-        assert check_value(SPECS[key], value) is None, key
-    setup = build_controller(values, base_dir=REPO)
+        assert key in PARAMETERS, key
+        assert type(value) is type(PARAMETERS[key].default), (key, value)
+        assert check_value(PARAMETERS[key], value) is None, key
+    setup = build_controller(values)
     assert isinstance(setup.strategy, STRATEGY_FILES[name])
     assert setup.settings.force_limit_n == 3000.0
 
@@ -39,25 +40,37 @@ def test_every_parameter_has_a_description_and_numbers_a_range() -> None:
             assert spec.low is not None and spec.low <= spec.default <= spec.high, spec.name
 
 
-@pytest.mark.parametrize("values, words", [
-    ({"strategy": "lpv", "controller_file": "config/controllers/lti_comfort.yaml"}, ["lti_comfort.yaml", "rho1"]),
-    ({"strategy": "lti", "controller_file": "config/controllers/lpv.yaml"}, ["lpv.yaml", "one-vertex"]),
-    ({"strategy": "lti", "controller_file": "nowhere.yaml"}, ["nowhere.yaml", "cannot read"]),
-    ({"strategy": "lti", "controller_file": ""}, ["controller_file"]),
-    ({"strategy": "lti", "controller_file": "config/controllers/lpv.yaml", "sample_time_s": 0.002},
+def test_the_strategy_parameter_takes_the_registered_strategies() -> None:
+    assert PARAMETERS["strategy"].choices == STRATEGY_NAMES == tuple(STRATEGY_BUILDERS)
+    assert set(STRATEGY_NAMES) == {"passive", "skyhook", "lti", "lpv"}
+
+
+@pytest.mark.parametrize("values, kind, words", [
+    ({"strategy": "lpv", "controller_file": "config/controllers/lti_comfort.yaml"}, ConfigError,
+     ["lti_comfort.yaml", "rho1", "parameter_names"]),
+    ({"strategy": "lti", "controller_file": "config/controllers/lpv.yaml"}, ConfigError, ["lpv.yaml", "one-vertex"]),
+    ({"strategy": "lti", "controller_file": "nowhere.yaml"}, ParameterError,
+     ["parameter 'controller_file'", "nowhere.yaml", "file not found"]),
+    ({"strategy": "lti", "controller_file": ""}, ParameterError, ["parameter 'controller_file'"]),
+    ({"strategy": "lti", "controller_file": "config/controllers/lpv.yaml", "sample_time_s": 0.002}, ConfigError,
      ["one-vertex"]),
-    ({"strategy": "lpv", "controller_file": "config/controllers/lpv.yaml", "sample_time_s": 0.002},
-     ["sample_time_s"]),
-    ({"strategy": "lpv", "controller_file": "config/controllers/lpv.yaml", "rho_max": 10.0},
-     ["outside", "bounds"]),  # beyond any design's scheduling bounds
-    ({"force_limit_n": -1.0}, ["force_limit_n", "outside"]),
-    ({"strategy": "magic"}, ["strategy", "magic"]),
-    ({"no_such_parameter": 1}, ["no_such_parameter"]),
-    ({"strategy": "skyhook", "skyhook_file": "nowhere.yaml"}, ["skyhook_file", "nowhere.yaml"]),
+    ({"strategy": "lpv", "controller_file": "config/controllers/lpv.yaml", "sample_time_s": 0.002}, ConfigError,
+     ["field 'sample_time_s'", "0.002"]),
+    ({"strategy": "lpv", "controller_file": "config/controllers/lpv.yaml", "rho_max": 10.0}, ParameterError,
+     ["outside", "bounds", "lpv.yaml"]),  # beyond any design's scheduling bounds
+    ({"strategy": "lpv", "controller_file": "config/controllers/lpv.yaml", "rho_min": 0.9, "rho_max": 0.1},
+     ParameterError, ["parameter 'rho_min'", "rho_max"]),
+    ({"force_limit_n": -1.0}, ParameterError, ["force_limit_n", "outside"]),
+    ({"strategy": "magic"}, ParameterError, ["strategy", "magic"]),
+    ({"no_such_parameter": 1}, ParameterError, ["no_such_parameter"]),
+    ({"strategy": "skyhook", "skyhook_file": "nowhere.yaml"}, ParameterError, ["skyhook_file", "nowhere.yaml"]),
+    ({"vehicle_file": "config/controllers/skyhook.yaml"}, ConfigError, ["parameter 'vehicle_file'", "skyhook.yaml"]),
 ])
-def test_bad_values_are_refused_naming_the_problem(values: dict, words: list) -> None:
-    with pytest.raises(SetupError) as err:
-        build_controller(values, base_dir=REPO)
+def test_bad_values_are_refused_naming_the_problem(values: dict, kind: type, words: list) -> None:
+    with pytest.raises(ConfigError) as err:
+        build_controller(values)
+    assert type(err.value) is kind, repr(err.value)
+    assert "\n" not in str(err.value)
     for word in words:
         assert word in str(err.value), str(err.value)
 
@@ -66,14 +79,14 @@ def test_corrupt_controller_file_names_file_and_field(tmp_path: Path) -> None:
     text = (REPO / "config" / "controllers" / "lpv.yaml").read_text()
     path = tmp_path / "edited.yaml"
     path.write_text(text.replace("c0_n_s_per_m: 1500.0", "c0_n_s_per_m: 1400.0"))
-    with pytest.raises(SetupError) as err:
-        build_controller({"strategy": "lpv", "controller_file": str(path)}, base_dir=REPO)
-    assert "edited.yaml" in str(err.value) and "design_hash" in str(err.value)
+    with pytest.raises(ConfigError) as err:
+        build_controller({"strategy": "lpv", "controller_file": str(path)})
+    assert str(err.value).startswith(f"controller file {path}: field 'design_hash': "), str(err.value)
 
 
 def test_passive_table_reproduces_the_damper_curve() -> None:
     from suspension_core.tables import load_suspension_tables
-    setup = build_controller({"strategy": "passive", "passive_damper": "table"}, base_dir=REPO)
+    setup = build_controller({"strategy": "passive", "passive_damper": "table"})
     tables = load_suspension_tables(REPO / "config" / "vehicle" / "suspension_tables.yaml")
     for rate in (-1.2, -0.3, 0.0, 0.12, 0.8):
         assert setup.strategy.compute(0.0, rate, 0.0) == pytest.approx(-tables.damper_force_n(rate))
@@ -99,7 +112,7 @@ def test_leaky_integrator_recovers_the_velocity_of_an_oscillation() -> None:
 
 def test_skyhook_strategy_applies_the_design_law() -> None:
     from suspension_core.skyhook import load_skyhook_parameters, skyhook_force
-    setup = build_controller({"strategy": "skyhook"}, base_dir=REPO)
+    setup = build_controller({"strategy": "skyhook"})
     alpha, c_sky = load_skyhook_parameters(REPO / "config" / "controllers" / "skyhook.yaml")
     strategy = setup.strategy
     reference = LeakyIntegrator(1.0, 1e-3)
@@ -115,14 +128,14 @@ def test_two_input_file_builds_and_bad_inputs_are_refused(tmp_path: Path, accele
     from suspension_core.linear_models import static_gain_controller
     law = acceleration_feedback(static_gain_controller([[-5000.0]]), 2000.0)
     path = write_controller_file(tmp_path / "two.yaml", law, ("deflection_m", "sprung_accel_m_s2"))
-    setup = build_controller({"strategy": "lti", "controller_file": str(path)}, base_dir=REPO)
+    setup = build_controller({"strategy": "lti", "controller_file": str(path)})
     assert setup.strategy.controller.inputs == ("deflection_m", "sprung_accel_m_s2")
     assert "controller inputs: deflection_m, sprung_accel_m_s2" in setup.notes
     bad = tmp_path / "bad.yaml"
     bad.write_text(path.read_text().replace("inputs: [deflection_m, sprung_accel_m_s2]",
                                             "inputs: [deflection_m, sprung_jerk_m_s3]"))
-    with pytest.raises(SetupError) as err:
-        build_controller({"strategy": "lti", "controller_file": str(bad)}, base_dir=REPO)
+    with pytest.raises(ConfigError) as err:
+        build_controller({"strategy": "lti", "controller_file": str(bad)})
     assert str(bad) in str(err.value) and "inputs[1]" in str(err.value) and "sprung_jerk_m_s3" in str(err.value)
 
 
@@ -137,9 +150,9 @@ AT_LEAST_START = ("recovery_samples", "transfer_time_s")
 
 def test_safety_parameters_are_read_only_or_tighten_only() -> None:
     for name in READ_ONLY_SAFETY:
-        assert not SPECS[name].runtime and "read-only at run time" in SPECS[name].description, name
+        assert not PARAMETERS[name].runtime and "read-only at run time" in PARAMETERS[name].description, name
     for name in AT_MOST_START + AT_LEAST_START:
-        spec = SPECS[name]
+        spec = PARAMETERS[name]
         assert spec.runtime and spec.envelope and "the start value is the bound" in spec.description, name
     assert {s.name for s in PARAMETERS if s.envelope} == set(AT_MOST_START + AT_LEAST_START)
 
@@ -154,7 +167,7 @@ def test_safety_parameters_are_read_only_or_tighten_only() -> None:
     ("transfer_time_s", 0.1, [0.1, 5.0], [0.05, 0.0]),
 ])
 def test_runtime_envelope_fixed_at_start(name: str, start, allowed: list, refused: list) -> None:
-    spec = SPECS[name]
+    spec = PARAMETERS[name]
     for value in allowed:
         assert check_runtime_change(spec, start, value) is None, value
     for value in refused:
@@ -164,10 +177,10 @@ def test_runtime_envelope_fixed_at_start(name: str, start, allowed: list, refuse
 
 def test_read_only_safety_parameters_are_refused_naming_them() -> None:
     for name, value in (("force_limit_n", 1e5), ("force_limit_n", 10.0), ("failsafe_damping_n_s_m", 0.0)):
-        reason = check_runtime_change(SPECS[name], SPECS[name].default, value)
+        reason = check_runtime_change(PARAMETERS[name], PARAMETERS[name].default, value)
         assert reason and name in reason and "read-only" in reason
-    assert runtime_envelope(SPECS["strategy"], "lpv") is None
-    assert check_runtime_change(SPECS["rho_min"], 0.1, 0.5) is None  # not a safety parameter
+    assert runtime_envelope(PARAMETERS["strategy"], "lpv") is None
+    assert check_runtime_change(PARAMETERS["rho_min"], 0.1, 0.5) is None  # not a safety parameter
 
 
 def test_jump_limit_is_the_stale_timeout_in_samples() -> None:
@@ -180,27 +193,26 @@ def test_jump_limit_is_the_stale_timeout_in_samples() -> None:
 
 def test_background_build_returns_the_setup_or_its_refusal() -> None:
     builder = BackgroundBuilder(30.0)
-    setup = builder.build({"strategy": "passive"}, base_dir=REPO)
+    setup = builder.build({"strategy": "passive"})
     assert isinstance(setup.strategy, PassiveStrategy)
-    with pytest.raises(SetupError, match="nowhere.yaml"):
-        builder.build({"strategy": "lti", "controller_file": "nowhere.yaml"}, "parameter 'controller_file'",
-                      base_dir=REPO)
+    with pytest.raises(ParameterError, match="nowhere.yaml"):
+        builder.build({"strategy": "lti", "controller_file": "nowhere.yaml"}, "parameter 'controller_file'")
 
 
 def test_background_build_times_out_and_refuses_while_the_late_one_runs() -> None:
     """The shipped LPV file takes far more than 1 ms to load and build (about 0.3 s here)."""
     builder = BackgroundBuilder(1e-3)
     lpv = params_of("lpv")
-    with pytest.raises(SetupError) as err:
-        builder.build(lpv, "parameter 'controller_file' (lpv.yaml)", base_dir=REPO)
+    with pytest.raises(TimeoutError) as err:
+        builder.build(lpv, "parameter 'controller_file' (lpv.yaml)")
     assert "controller_file" in str(err.value) and "load_timeout_s" in str(err.value)
     if builder.busy:  # normally; it may have ended meanwhile on an idle machine
-        with pytest.raises(SetupError, match="still loading"):
-            builder.build({"strategy": "passive"}, base_dir=REPO)
+        with pytest.raises(TimeoutError, match="still loading"):
+            builder.build({"strategy": "passive"})
     builder._late.join(60.0)
     assert not builder.busy
     builder.timeout_s = 30.0  # (a build of 1 ms may not be done in 1 ms on a loaded machine)
-    assert isinstance(builder.build({"strategy": "passive"}, base_dir=REPO).strategy, PassiveStrategy)
+    assert isinstance(builder.build({"strategy": "passive"}).strategy, PassiveStrategy)
 
 
 @pytest.mark.parametrize("kind", ["alias_bomb", "dev_zero", "fifo", "too_big"])
@@ -221,8 +233,8 @@ def test_hostile_controller_files_are_refused_at_once(tmp_path: Path, alias_bomb
         path.write_text("x: [" + "0," * (MAX_YAML_FILE_BYTES // 2) + "0]\n")
     tracemalloc.start()
     try:
-        with pytest.raises(SetupError) as err:
-            BackgroundBuilder(30.0).build({"strategy": "lpv", "controller_file": str(path)}, base_dir=REPO)
+        with pytest.raises(ConfigError) as err:
+            BackgroundBuilder(30.0).build({"strategy": "lpv", "controller_file": str(path)})
         _, peak_bytes = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
@@ -233,3 +245,23 @@ def test_hostile_controller_files_are_refused_at_once(tmp_path: Path, alias_bomb
     assert {"alias_bomb": "aliases", "dev_zero": "character device", "fifo": "FIFO",
             "too_big": "MAX_YAML_FILE_BYTES"}[kind] in message
 
+
+
+# ----------------------------------------------------------------------------- the path policy
+
+
+def test_relative_files_are_found_in_the_working_folder_then_the_repository(tmp_path: Path, monkeypatch) -> None:
+    """suspension_core.paths.resolve_path: the working folder first, then $SUSPENSION_ROOT."""
+    import shutil
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("SUSPENSION_ROOT", str(REPO))
+    values = {"strategy": "lti", "controller_file": "config/controllers/lti_comfort.yaml"}
+    assert Path(build_controller(values).controller_file) == (REPO / values["controller_file"]).resolve()
+    local = tmp_path / values["controller_file"]
+    local.parent.mkdir(parents=True)
+    shutil.copy(REPO / values["controller_file"], local)
+    assert Path(build_controller(values).controller_file) == local.resolve()
+    monkeypatch.delenv("SUSPENSION_ROOT")
+    with pytest.raises(ParameterError, match="parameter 'vehicle_file': file not found"):
+        build_controller(values)  # the vehicle is only in the repository

@@ -14,9 +14,12 @@ which waits for its files to load and its law to build (in a third thread, at mo
 ``load_timeout_s``), never holds up an answer; the threads share only the interpreter
 lock (the switch interval is :data:`SWITCH_INTERVAL_S`).
 
-The command-line contract of :mod:`suspension_core.cli`: a bad params file, an unknown
-parameter, a bad value or an invalid file refuse to start with one line naming it, exit
-code 2; Ctrl-C and SIGTERM stop it with exit code 0.
+The parameters are the table :data:`suspension_control.runtime.configuration.PARAMETERS`
+(declared, checked at start and at run time, and shown in docs/controller.md from it).
+The command-line contract of :mod:`suspension_core.cli`, kept by
+:func:`suspension_ros.node_runner.run_node`: a bad params file, an unknown parameter, a
+bad value or an invalid file refuse to start with one line naming it, exit code 2;
+Ctrl-C and SIGTERM stop it with exit code 0.
 """
 from __future__ import annotations
 
@@ -25,25 +28,21 @@ import os
 import sys
 import threading
 import time
-from pathlib import Path
 from typing import Any, Optional
 
 import rclpy
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
-from rclpy.exceptions import ParameterException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from suspension_msgs.msg import ControllerStatus, ForceCommand, PlantMeasurement
 
-from suspension_core.cli import EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, one_line, print_error
-from suspension_ros.node_runner import init_ros, refuse_unknown_parameters
+from suspension_core.cli import one_line
+from suspension_core.errors import ConfigError
+from suspension_ros.node_runner import run_node
+from suspension_ros.parameters import declare_table, guard_changes
 from suspension_ros.qos import SAMPLE_QOS
-from suspension_ros.executors import make_executor, spin_until_shutdown
-from suspension_control.runtime.configuration import (PARAMETERS, SPECS, BackgroundBuilder, SetupError,
-                                                      build_controller, jump_limit_samples)
-from suspension_core.parameters import check_runtime_change, check_value, runtime_envelope
+from suspension_control.runtime.configuration import (PARAMETERS, BackgroundBuilder, build_controller,
+                                                      jump_limit_samples)
 from suspension_control.runtime.loop import PeriodicLoop, WindowStatistics
 from suspension_control.runtime.sequence import COUNTER_MAX, DUPLICATE, JUMP, SequenceMonitor, sequence_advance
 from suspension_control.runtime.supervisor import (FAULT_IMPLAUSIBLE_STAMP, FAULT_INPUT_INTERRUPTED, FAULT_SEQUENCE,
@@ -64,25 +63,6 @@ PLANT_FAILSAFE_FLAGS = PlantMeasurement.FLAG_FAILSAFE_ACTIVE | PlantMeasurement.
 _ANSWER_WAIT_NS = 100_000_000
 
 
-def _descriptor(spec, start_value: Any = None) -> ParameterDescriptor:
-    """The ROS descriptor of ``spec``; with ``start_value``, its range narrowed to the run-time envelope."""
-    text = spec.description + (f" (one of: {', '.join(spec.choices)})" if spec.choices else "")
-    descriptor = ParameterDescriptor(description=text, read_only=not spec.runtime)
-    low, high = spec.low, spec.high
-    envelope = runtime_envelope(spec, start_value) if start_value is not None else None
-    if envelope is not None:
-        low, high = envelope
-        descriptor.additional_constraints = (f"run-time envelope [{low}, {high}], fixed at start "
-                                             f"(the start value {start_value} is the bound)")
-    if low is not None and isinstance(spec.default, float):
-        descriptor.floating_point_range = [FloatingPointRange(from_value=float(low), to_value=float(high))]
-    elif low is not None and isinstance(spec.default, int):
-        descriptor.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=1)]
-    if spec.choices:
-        descriptor.additional_constraints = "one of: " + ", ".join(spec.choices)
-    return descriptor
-
-
 def _counter(value: int) -> int:
     """A count as a ControllerStatus uint64 (saturated: never an exception on publication)."""
     return value if value <= COUNTER_MAX else COUNTER_MAX
@@ -93,25 +73,17 @@ class ControllerNode(Node):
 
     Raises
     ------
-    UsageError, SetupError, rclpy.exceptions.ParameterException
+    UsageError, ParameterError, ConfigError
         An unknown parameter, a bad value or an invalid file (exit code 2 in :func:`main`).
     """
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(PROGRAM, **kwargs)
-        for spec in PARAMETERS:
-            self.declare_parameter(spec.name, spec.default, _descriptor(spec))
-        # The overrides apply to every node of the process (-p): this node is the one to check.
-        refuse_unknown_parameters(self)
-        self._values = {spec.name: self.get_parameter(spec.name).value for spec in PARAMETERS}
+        # Declared from the table (an unknown parameter refused: the overrides apply to every
+        # node of the process, this node is the one to check), the safety envelopes fixed.
+        self._values = declare_table(self, PARAMETERS)
         self._start_values = dict(self._values)  # the run-time envelopes' bounds
-        for spec in PARAMETERS:
-            if spec.envelope:
-                descriptor = _descriptor(spec, self._start_values[spec.name])
-                descriptor.type = self.describe_parameter(spec.name).type
-                self.set_descriptor(spec.name, descriptor)
-        self._base_dir = Path(os.environ.get("SUSPENSION_ROOT", os.getcwd()))
-        setup = build_controller(self._values, base_dir=self._base_dir)  # SetupError: refuse to start
+        setup = build_controller(self._values)  # ParameterError, ConfigError: refuse to start
         self._vehicle = setup.vehicle
         self._controller_file = setup.controller_file
         self._builder = BackgroundBuilder(self._values["load_timeout_s"])
@@ -133,7 +105,7 @@ class ControllerNode(Node):
         self._errors = 0
         self._command_pub = self.create_publisher(ForceCommand, self._values["command_topic"], SAMPLE_QOS)
         self._status_pub = self.create_publisher(ControllerStatus, self._values["status_topic"], STATUS_QOS)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        guard_changes(self, PARAMETERS, self._start_values, self._apply_changes)
         status_period_s = 1.0 / self._values["status_rate_hz"]
         self._status_every = max(1, round(status_period_s / setup.settings.sample_time_s))
         # The answering thread takes the measurements itself, from a subscription of a helper
@@ -324,39 +296,29 @@ class ControllerNode(Node):
         self.get_logger().error(f"update failed ({self._errors} so far): {exc!r}", throttle_duration_sec=1.0)
 
     # --- parameters at run time ----------------------------------------------------
-    def _on_set_parameters(self, parameters: list) -> SetParametersResult:
-        """Validate a change, build the new law off the answering thread, hand it over bumplessly."""
+    def _apply_changes(self, changes: dict[str, Any]) -> Optional[str]:
+        """Build the law of a change (checked by the table) off the answering thread, hand it over bumplessly.
+
+        Returns None when it is applied, else the reason it is refused (one line).
+        """
+        candidate = {**self._values, **changes}
+        if self.runtime.transfer_in_progress:
+            return ("a bumpless transfer is in progress: retry after "
+                    f"transfer_time_s ({self.runtime.settings.transfer_time_s} s)")
+        what = f"parameter 'controller_file' ({candidate['controller_file']})" if "controller_file" in changes \
+            else "parameters " + ", ".join(sorted(changes))
         try:
-            candidate = dict(self._values)
-            for parameter in parameters:
-                spec = SPECS.get(parameter.name)
-                if spec is None:
-                    return SetParametersResult(successful=False, reason=f"unknown parameter '{parameter.name}'")
-                problem = check_runtime_change(spec, self._start_values[spec.name], parameter.value)
-                value_problem = check_value(spec, parameter.value)
-                if value_problem:
-                    problem = f"'{parameter.name}': {value_problem}"
-                if problem:
-                    return SetParametersResult(successful=False, reason=problem)
-                candidate[parameter.name] = parameter.value
-            if self.runtime.transfer_in_progress:
-                return SetParametersResult(successful=False, reason="a bumpless transfer is in progress: retry after "
-                                           f"transfer_time_s ({self.runtime.settings.transfer_time_s} s)")
-            names = {parameter.name for parameter in parameters}
-            what = f"parameter 'controller_file' ({candidate['controller_file']})" if "controller_file" in names \
-                else "parameters " + ", ".join(sorted(names))
-            setup = self._builder.build(candidate, what, base_dir=self._base_dir, vehicle=self._vehicle)
+            setup = self._builder.build(candidate, what, vehicle=self._vehicle)
             self.runtime.request_transfer(setup.strategy, setup.settings)
-        except (SetupError, RuntimeError, ValueError) as exc:
-            return SetParametersResult(successful=False, reason=one_line(exc))
-        except Exception as exc:  # noqa: BLE001 - a refusal with the reason, never an exception in the service
-            return SetParametersResult(successful=False, reason=one_line(f"{type(exc).__name__}: {exc}"))
+        except (ConfigError, TimeoutError, RuntimeError, ValueError) as exc:
+            return one_line(exc)
         self._values = candidate
         self._controller_file = setup.controller_file
         self._stale_timeout_ns = int(candidate["stale_timeout_s"] * 1e9)
         self.sequences.set_jump_limit(jump_limit_samples(candidate))
-        self.get_logger().info("parameters changed: " + ", ".join(f"{p.name}={p.value!r}" for p in parameters))
-        return SetParametersResult(successful=True)
+        self.get_logger().info("parameters changed: " + ", ".join(f"{name}={value!r}"
+                                                                  for name, value in changes.items()))
+        return None
 
     def stop(self) -> None:
         """Stop the answering thread (loop or lockstep) and its reader (before the node is destroyed)."""
@@ -374,35 +336,8 @@ class ControllerNode(Node):
 def main(args: Optional[list[str]] = None) -> int:
     """Run the node until Ctrl-C or SIGTERM (0); 2 for a refused configuration, 1 for a failure."""
     sys.setswitchinterval(SWITCH_INTERVAL_S)
-    try:
-        init_ros(args)
-    except UsageError as exc:
-        print_error(PROGRAM, exc)
-        return EXIT_USAGE
-    try:
-        node = ControllerNode()
-    except (UsageError, SetupError, ParameterException) as exc:
-        print_error(PROGRAM, f"refusing to start: {exc}")
-        rclpy.try_shutdown()
-        return EXIT_USAGE
-    except KeyboardInterrupt:
-        rclpy.try_shutdown()
-        return EXIT_OK
-    except Exception as exc:  # noqa: BLE001 - one line, not a traceback
-        print_error(PROGRAM, f"cannot start: {type(exc).__name__}: {exc}")
-        rclpy.try_shutdown()
-        return EXIT_FAILURE
     # SUSPENSION_EXECUTOR=single switches to the SingleThreadedExecutor (for comparisons).
-    executor = make_executor(node.context, os.environ.get("SUSPENSION_EXECUTOR", "events"))
-    executor.add_node(node)
-    try:
-        spin_until_shutdown(executor, node.context)
-    finally:
-        node.stop()
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return EXIT_OK
+    return run_node(PROGRAM, ControllerNode, args, executor_kind=os.environ.get("SUSPENSION_EXECUTOR", "events"))
 
 
 if __name__ == "__main__":

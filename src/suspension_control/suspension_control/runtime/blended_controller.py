@@ -59,15 +59,12 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from suspension_core.controller_file import VertexControllerSet
+
 ANTI_WINDUP_MODES = ("auto", "conditioned", "observer", "none")
 
 
-def controller_inputs(vertex_set: object) -> tuple[str, ...]:
-    """The input names of a vertex set (``("deflection_m",)`` for an object without ``inputs``)."""
-    return tuple(getattr(vertex_set, "inputs", ("deflection_m",)))
-
-
-def conditioning_check(vertex_set: object) -> str:
+def conditioning_check(vertex_set: VertexControllerSet) -> str:
     """Whether the conditioned (Hanus) update is applicable to a vertex set.
 
     It works on the deflection channel (see the module docstring).
@@ -82,7 +79,7 @@ def conditioning_check(vertex_set: object) -> str:
     str
         ``""`` when applicable, else the reason it is not.
     """
-    inputs = controller_inputs(vertex_set)
+    inputs = tuple(vertex_set.inputs)
     if "deflection_m" not in inputs:
         return f"the controller has no deflection_m input (inputs: {', '.join(inputs)})"
     column = inputs.index("deflection_m")
@@ -108,7 +105,7 @@ def conditioning_check(vertex_set: object) -> str:
     return ""
 
 
-def observer_gains(vertex_set: object) -> tuple[np.ndarray | None, str]:
+def observer_gains(vertex_set: VertexControllerSet) -> tuple[np.ndarray | None, str]:
     """Observer anti-windup gains L_i, shape (n_vertices, n), and "" ; or (None, reason).
 
     L_i = A P C^T (C P C^T + R)^-1 with P from the discrete Riccati equation of (A_i, C_i),
@@ -155,7 +152,7 @@ def observer_gains(vertex_set: object) -> tuple[np.ndarray | None, str]:
     return gains_array, ""
 
 
-def choose_anti_windup(vertex_set: object, mode: str) -> tuple[str, np.ndarray | None, str]:
+def choose_anti_windup(vertex_set: VertexControllerSet, mode: str) -> tuple[str, np.ndarray | None, str]:
     """Resolve an anti-windup mode for a vertex set.
 
     Returns
@@ -199,9 +196,10 @@ def compile_blend(blocks: Sequence[np.ndarray]) -> Callable:
     ``repr`` of a float round-trips), so one call is a few hundred float operations with
     no indexing, no loops and no numpy dispatch. Zero coefficients are left out, and a
     state row equal at every vertex is computed once (the weights sum to 1), as in an
-    output-blended file (docs/design.md "LPV controller"), where only C and D differ. Measured in a 1 kHz sleeping loop, where
-    caches are cold at every update: about 8 us for two 6th-order vertices, against about
-    35 us for the same with two numpy products (and 20 us with Python lists).
+    output-blended file (docs/design.md "LPV controller"), where only C and D differ.
+    Measured in a 1 kHz sleeping loop, where caches are cold at every update: about 8 us
+    for two 6th-order vertices, against about 35 us for the same with two numpy products
+    (and 20 us with Python lists).
 
     Parameters
     ----------
@@ -242,7 +240,7 @@ def compile_blend(blocks: Sequence[np.ndarray]) -> Callable:
     direct = " + ".join(
         "(" + " + ".join(f"a{v} * {float(block[n, n + j])!r}" for v, block in enumerate(blocks)) + f") * {name}"
         for j, name in enumerate(inputs))
-    lines.append(f"    return [" + ", ".join(f"o{i}" for i in range(n)) + f"], o{n} + {direct}, o{n}")
+    lines.append("    return [" + ", ".join(f"o{i}" for i in range(n)) + f"], o{n} + {direct}, o{n}")
     namespace: dict = {}
     exec(compile("\n".join(lines), "<blended controller>", "exec"), namespace)  # noqa: S102 - floats only
     return namespace["blend"]
@@ -262,8 +260,9 @@ class BlendedController:
         The observer gains L_i, shape (n_vertices, n), for ``"observer"``.
     """
 
-    def __init__(self, vertex_set: object, anti_windup: str = "none", observer_gain: np.ndarray | None = None) -> None:
-        inputs = controller_inputs(vertex_set)
+    def __init__(self, vertex_set: VertexControllerSet, anti_windup: str = "none",
+                 observer_gain: np.ndarray | None = None) -> None:
+        inputs = tuple(vertex_set.inputs)
         m = len(inputs)
         # The conditioned update works on the deflection channel (module docstring).
         column = inputs.index("deflection_m") if "deflection_m" in inputs else None

@@ -1,19 +1,22 @@
 """The controller's parameters and how they build a strategy and a supervised runtime.
 
-:data:`PARAMETERS` is the single list of the controller node's parameters (name,
-default, range, description, whether and how it may change at run time); the node
-declares them from it. :func:`build_controller` turns a mapping of parameter values into
-a ready :class:`ControllerSetup`, checking everything (files included) and raising a
-:class:`SetupError` that names the parameter or file and the problem. A change at run
-time is a new :func:`build_controller` on the updated values, run by a
-:class:`BackgroundBuilder` (in a thread of its own, waited for at most ``load_timeout_s``)
-and handed to the running
+:data:`PARAMETERS` is the controller node's one parameter table (name, default, range,
+description, whether and how it may change at run time): the node declares it, checks
+values at start and at run time against it, and ``docs/controller.md`` shows it.
+:func:`build_controller` turns a mapping of parameter values into a ready
+:class:`ControllerSetup`, checking everything (files included): a bad value raises
+:class:`~suspension_core.parameters.ParameterError` naming the parameter, a bad file
+:class:`~suspension_core.errors.ConfigError` naming the file and field. The strategy is
+built by its entry of :data:`STRATEGY_BUILDERS`. A change at run time is a new
+:func:`build_controller` on the updated values, run by a :class:`BackgroundBuilder` (in a
+thread of its own, waited for at most ``load_timeout_s``) and handed to the running
 :class:`~suspension_control.runtime.supervisor.ControllerRuntime` for a bumpless
 transfer.
 
 Safety parameters (the safety net: any process on the ROS domain may call the parameter
 services) are either read-only at run time or may only move in their conservative
-direction, inside an envelope fixed at start by the params file (:func:`runtime_envelope`):
+direction, inside an envelope fixed at start by the params file
+(:func:`suspension_core.parameters.runtime_envelope`):
 
 - read-only: ``force_limit_n`` (it also bounds the fail-safe force, and the actuator is
   the car's only damper, so a lower bound is not safer in every state) and
@@ -27,39 +30,172 @@ direction, inside an envelope fixed at start by the params file (:func:`runtime_
 The worst such a change can do is keep the car in the fail-safe passive law, which a
 bad measurement does as well.
 
-Plain Python, no ROS.
+Relative file names are found by the one path policy,
+:func:`suspension_core.paths.resolve_path`: the working folder, then the repository root
+(``$SUSPENSION_ROOT``). Plain Python, no ROS.
 """
 from __future__ import annotations
 
 import math
+import re
 import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping, Optional
+from typing import Any, Callable, Mapping, Optional, TypeVar
 
+from suspension_core.controller_file import load_vertex_controllers
 from suspension_core.errors import ConfigError
+from suspension_core.parameters import AT_LEAST_START, AT_MOST_START, ParameterError, ParameterSpec, ParameterTable
+from suspension_core.paths import resolve_path
+from suspension_core.skyhook import load_skyhook_parameters, skyhook_force
+from suspension_core.tables import load_suspension_tables
 from suspension_core.vehicle import VehicleParameters, load_vehicle
 from suspension_control.runtime.blended_controller import ANTI_WINDUP_MODES
 from suspension_control.runtime.scheduling import DeflectionScheduler, ScheduleSettings
-from suspension_control.runtime.strategies import (STRATEGY_NAMES, HinfStrategy, LeakyIntegrator,
-                                                   PassiveStrategy, SkyhookStrategy)
+from suspension_control.runtime.strategies import (HinfStrategy, LeakyIntegrator, PassiveStrategy, SkyhookStrategy,
+                                                   Strategy)
 from suspension_control.runtime.supervisor import RuntimeSettings
-from suspension_core.parameters import AT_LEAST_START, AT_MOST_START, ParameterSpec, check_value
 
 MODES = ("realtime", "lockstep")
 
 
-class SetupError(ValueError):
-    """A parameter or a file it names is invalid; the message names which and why."""
+@dataclass
+class ControllerSetup:
+    """What :func:`build_controller` makes of the parameter values.
 
-    def __init__(self, source: str, problem: str) -> None:
-        self.source = source
-        self.problem = problem
-        super().__init__(f"{source}: {problem}")
+    Attributes
+    ----------
+    strategy : Strategy
+        The strategy, fresh.
+    settings : RuntimeSettings
+        Limits and fault handling.
+    vehicle : VehicleParameters
+    controller_file : str
+        The vertex-controller file in use ("" for passive and skyhook).
+    notes : list of str
+        Choices made (e.g. the anti-windup mode picked by ``auto``), for the log.
+    """
+
+    strategy: Optional[Strategy]
+    settings: RuntimeSettings
+    vehicle: VehicleParameters
+    controller_file: str = ""
+    notes: list[str] = field(default_factory=list)
 
 
-PARAMETERS: tuple[ParameterSpec, ...] = (
+#: ``builder(values, setup) -> strategy``: one strategy from the checked parameter values
+#: (``setup`` holds the settings and vehicle, and takes the notes for the log).
+StrategyBuilder = Callable[[Mapping[str, Any], ControllerSetup], Strategy]
+
+_Loaded = TypeVar("_Loaded")
+
+
+def _locate(values: Mapping[str, Any], name: str) -> Path:
+    """The file the parameter ``name`` names (the one path policy); ParameterError if there is none."""
+    try:
+        return resolve_path(values[name], source=f"parameter '{name}'", field=name)
+    except ConfigError as exc:
+        raise ParameterError(name, exc.problem) from None
+
+
+def _load(values: Mapping[str, Any], name: str, load: Callable[[Path], _Loaded],
+          label: str = "parameter '{name}' ({source})") -> tuple[Path, _Loaded]:
+    """``load`` the file of parameter ``name``; its ConfigError named by ``label`` (the parameter and the file)."""
+    path = _locate(values, name)
+    try:
+        return path, load(path)
+    except ConfigError as exc:
+        raise ConfigError(label.format(name=name, source=exc.source), exc.field, exc.problem) from None
+
+
+def _refusal(exc: ValueError, parameters: Mapping[str, str]) -> ParameterError:
+    """A settings check's ``ValueError`` as the ParameterError of the first parameter it names.
+
+    ``parameters`` maps the settings' field names to the node's parameter names.
+    """
+    text = str(exc)
+    for field_name, parameter in parameters.items():
+        if re.search(rf"\b{field_name}\b", text):
+            prefix = f"{field_name}: "
+            return ParameterError(parameter, text[len(prefix):] if text.startswith(prefix) else text)
+    return ParameterError(next(iter(parameters.values())), text)
+
+
+def _build_passive(v: Mapping[str, Any], setup: ControllerSetup) -> PassiveStrategy:
+    damper = None
+    if v["passive_damper"] == "table":
+        damper = _load(v, "damper_table_file", load_suspension_tables)[1].damper_force_n
+    return PassiveStrategy(float(v["passive_damping_n_s_m"]), damper)
+
+
+def _build_skyhook(v: Mapping[str, Any], setup: ControllerSetup) -> SkyhookStrategy:
+    alpha, c_sky_n_s_per_m = _load(v, "skyhook_file", load_skyhook_parameters)[1]
+
+    def law(chassis_velocity_m_s: float, deflection_rate_m_s: float) -> float:
+        return skyhook_force(chassis_velocity_m_s, deflection_rate_m_s, alpha, c_sky_n_s_per_m)
+
+    estimator = LeakyIntegrator(float(v["velocity_estimator_time_constant_s"]), setup.settings.sample_time_s)
+    return SkyhookStrategy(law, estimator)
+
+
+#: The schedule's settings (:class:`ScheduleSettings` fields) -> the node parameters that set them.
+SCHEDULE_PARAMETERS: dict[str, str] = {
+    "rho_min": "rho_min", "rho_max": "rho_max", "comfort_fraction": "schedule_comfort_fraction",
+    "limit_fraction": "schedule_limit_fraction", "attack_time_constant_s": "rho_attack_time_constant_s",
+    "release_time_constant_s": "rho_release_time_constant_s", "rate_limit_per_s": "rho_rate_limit_per_s",
+    "lead_time_s": "schedule_lead_time_s"}
+
+
+def _build_hinf(v: Mapping[str, Any], setup: ControllerSetup) -> HinfStrategy:
+    """lti (a one-vertex file) and lpv (a file with one scheduling parameter, scheduled by the deflection)."""
+    name = v["strategy"]
+    settings = setup.settings
+    if not v["controller_file"]:
+        raise ParameterError("controller_file", f"strategy '{name}' needs a vertex-controller file")
+    path, vertex_set = _load(v, "controller_file", load_vertex_controllers, "controller file {source}")
+    source = f"controller file {path}"
+    if name == "lti" and vertex_set.n_params != 0:
+        raise ConfigError(source, "parameter_names", f"strategy 'lti' needs a one-vertex file, this one has "
+                                                     f"{len(vertex_set.vertices)} vertices over "
+                                                     f"{', '.join(vertex_set.parameter_names)}")
+    if name == "lpv" and vertex_set.n_params != 1:
+        raise ConfigError(source, "parameter_names", f"strategy 'lpv' needs a file with one scheduling parameter "
+                                                     f"(rho1, or e.g. theta with rho1 and rho2 linear in it), this "
+                                                     f"one has parameters {list(vertex_set.parameter_names)}")
+    if not math.isclose(vertex_set.sample_time_s, settings.sample_time_s, rel_tol=1e-9):
+        raise ConfigError(source, "sample_time_s", f"{vertex_set.sample_time_s} s differs from the node's "
+                                                   f"sample_time_s {settings.sample_time_s} s")
+    scheduler = None
+    if name == "lpv":
+        schedule = ScheduleSettings(deflection_min_m=settings.deflection_min_m,
+                                    deflection_max_m=settings.deflection_max_m,
+                                    **{key: float(v[parameter]) for key, parameter in SCHEDULE_PARAMETERS.items()})
+        try:
+            scheduler = DeflectionScheduler(schedule, settings.sample_time_s)
+        except ValueError as exc:
+            raise _refusal(exc, SCHEDULE_PARAMETERS) from None
+    try:
+        strategy = HinfStrategy(vertex_set, scheduler, v["anti_windup"],
+                                divergence_force_n=float(v["divergence_force_factor"]) * settings.force_limit_n)
+    except ValueError as exc:  # the file does not fit these parameters (schedule range, anti-windup mode)
+        raise ParameterError("controller_file", f"{path} with anti_windup {v['anti_windup']!r}: {exc}") from None
+    setup.notes.append(f"controller inputs: {', '.join(vertex_set.inputs)}")
+    setup.notes.append(strategy.anti_windup_note)
+    setup.controller_file = str(path)
+    return strategy
+
+
+#: Strategy name -> its builder: the values of the ``strategy`` parameter.
+STRATEGY_BUILDERS: dict[str, StrategyBuilder] = {
+    "passive": _build_passive,
+    "skyhook": _build_skyhook,
+    "lti": _build_hinf,
+    "lpv": _build_hinf,
+}
+STRATEGY_NAMES: tuple[str, ...] = tuple(STRATEGY_BUILDERS)
+
+PARAMETERS = ParameterTable("controller_node", (
     ParameterSpec("strategy", "lpv", "Control law: passive, skyhook, lti (one-vertex file) or lpv (scheduled file)",
                   choices=STRATEGY_NAMES),
     ParameterSpec("controller_file", "", "Vertex-controller file (YAML) for lti and lpv; ignored otherwise"),
@@ -67,7 +203,7 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
                   "Vehicle YAML: travel bounds for the schedule and the input checks, reference damping",
                   runtime=False),
     ParameterSpec("mode", "realtime", "realtime: own 1 kHz loop on the steady clock; lockstep: one update per "
-                  "measurement, answered from the subscription callback", choices=MODES, runtime=False),
+                  "measurement, answered as it arrives", choices=MODES, runtime=False),
     ParameterSpec("sample_time_s", 1e-3, "Update period [s]; must equal the controller file's sample time",
                   1e-4, 0.1, runtime=False),
     ParameterSpec("measurement_topic", "/suspension/measurement", "PlantMeasurement topic", runtime=False),
@@ -104,7 +240,8 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec("load_timeout_s", 5.0, "A run-time change whose files are not loaded and law not built within "
                   "this time is refused (the law in use stays) [s]", 1e-3, 60.0, runtime=False),
     ParameterSpec("anti_windup", "auto", "Saturation handling of the H-infinity state: conditioned (Hanus), observer "
-                  "(Kalman-gain observer form), none, or auto (conditioned if the file allows it, else observer)", choices=ANTI_WINDUP_MODES),
+                  "(Kalman-gain observer form), none, or auto (conditioned if the file allows it, else observer)",
+                  choices=ANTI_WINDUP_MODES),
     ParameterSpec("rho_min", 0.1, "Schedule: rho1 near a travel bound (deflection control)", 0.0, 10.0),
     ParameterSpec("rho_max", 0.9, "Schedule: rho1 far from the bounds (comfort)", 0.0, 10.0),
     ParameterSpec("schedule_comfort_fraction", 0.3, "Schedule: |z_def| / bound on its side at and below which "
@@ -126,89 +263,37 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec("skyhook_file", "config/controllers/skyhook.yaml", "Skyhook strategy: tuned parameters (YAML)"),
     ParameterSpec("velocity_estimator_time_constant_s", 1.0, "Skyhook: time constant of the leaky integrator "
                   "estimating the chassis velocity from its acceleration [s]", 0.01, 100.0),
-)
-
-SPECS: dict[str, ParameterSpec] = {spec.name: spec for spec in PARAMETERS}
+))
 
 
-def default_values() -> dict[str, Any]:
-    """Every parameter at its default."""
-    return {spec.name: spec.default for spec in PARAMETERS}
+#: :class:`RuntimeSettings` fields -> the parameters that set them (the travel bounds: the vehicle).
+_SETTINGS_PARAMETERS: dict[str, str] = {
+    **{name: name for name in RuntimeSettings.__dataclass_fields__},
+    "deflection_min_m": "vehicle_file", "deflection_max_m": "vehicle_file"}
 
 
-@dataclass
-class ControllerSetup:
-    """What :func:`build_controller` makes of the parameter values.
-
-    Attributes
-    ----------
-    strategy : object
-        The strategy, fresh.
-    settings : RuntimeSettings
-        Limits and fault handling.
-    vehicle : VehicleParameters
-    controller_file : str
-        The vertex-controller file in use ("" for passive and skyhook).
-    notes : list of str
-        Choices made (e.g. the anti-windup mode picked by ``auto``), for the log.
-    """
-
-    strategy: object
-    settings: RuntimeSettings
-    vehicle: VehicleParameters
-    controller_file: str = ""
-    notes: list[str] = field(default_factory=list)
-
-
-def _resolve(path: str, base_dir: Optional[Path]) -> Path:
-    candidate = Path(path).expanduser()
-    if not candidate.is_absolute() and base_dir is not None and not candidate.exists():
-        candidate = base_dir / candidate
-    return candidate
-
-
-def build_controller(values: Mapping[str, Any], base_dir: Optional[Path] = None,
-                     vehicle: Optional[VehicleParameters] = None,
-                     skyhook_law_factory: Optional[Callable[[Path], Callable[[float, float], float]]] = None,
-                     ) -> ControllerSetup:
+def build_controller(values: Mapping[str, Any], vehicle: Optional[VehicleParameters] = None) -> ControllerSetup:
     """Check the parameter values and build the strategy and the runtime settings.
 
     Parameters
     ----------
     values : Mapping
         Parameter name -> value (missing ones take their default).
-    base_dir : Path, optional
-        Folder that relative file paths are also tried against (the repository root),
-        after the working directory.
     vehicle : VehicleParameters, optional
         Already loaded vehicle (otherwise ``vehicle_file`` is read).
-    skyhook_law_factory : callable, optional
-        ``path -> law(sprung_velocity_m_s, deflection_rate_m_s)``; default: the design's
-        skyhook module.
 
     Raises
     ------
-    SetupError
-        Naming the parameter or the file, and the problem.
+    ParameterError
+        A value is unknown, of the wrong type, out of range, or names no file.
+    ConfigError
+        A file is invalid, or does not fit the parameters; naming the file and the field.
     """
-    merged = default_values()
-    for name, value in values.items():
-        if name not in SPECS:
-            raise SetupError(f"parameter '{name}'", "unknown parameter")
-        merged[name] = value
-    for name, value in merged.items():
-        problem = check_value(SPECS[name], value)
-        if problem:
-            raise SetupError(f"parameter '{name}'", problem)
-    v = merged
+    v = PARAMETERS.check(values)
     if vehicle is None:
-        try:
-            vehicle = load_vehicle(_resolve(v["vehicle_file"], base_dir))
-        except ConfigError as exc:
-            raise SetupError(f"parameter 'vehicle_file' ({exc.source})", f"field '{exc.field}': {exc.problem}") from exc
-    dt = float(v["sample_time_s"])
+        vehicle = _load(v, "vehicle_file", load_vehicle)[1]
     settings = RuntimeSettings(
-        sample_time_s=dt, force_limit_n=float(v["force_limit_n"]),
+        sample_time_s=float(v["sample_time_s"]), force_limit_n=float(v["force_limit_n"]),
         failsafe_damping_n_s_m=float(v["failsafe_damping_n_s_m"]),
         deflection_min_m=vehicle.deflection_min_m, deflection_max_m=vehicle.deflection_max_m,
         deflection_margin_m=float(v["deflection_margin_m"]),
@@ -218,89 +303,10 @@ def build_controller(values: Mapping[str, Any], base_dir: Optional[Path] = None,
     try:
         settings.validate()
     except ValueError as exc:
-        raise SetupError("parameters", str(exc)) from exc
+        raise _refusal(exc, _SETTINGS_PARAMETERS) from None
     setup = ControllerSetup(strategy=None, settings=settings, vehicle=vehicle)
-    name = v["strategy"]
-    if name == "passive":
-        damper = None
-        if v["passive_damper"] == "table":
-            from suspension_core.tables import load_suspension_tables
-            path = _resolve(v["damper_table_file"], base_dir)
-            try:
-                damper = load_suspension_tables(path).damper_force_n
-            except ConfigError as exc:
-                raise SetupError(f"parameter 'damper_table_file' ({exc.source})",
-                                 f"field '{exc.field}': {exc.problem}") from exc
-        setup.strategy = PassiveStrategy(float(v["passive_damping_n_s_m"]), damper)
-    elif name == "skyhook":
-        path = _resolve(v["skyhook_file"], base_dir)
-        factory = skyhook_law_factory or _design_skyhook_law
-        try:
-            law = factory(path)
-        except (ConfigError, ValueError, OSError) as exc:
-            raise SetupError(f"parameter 'skyhook_file' ({path})", str(exc)) from exc
-        setup.strategy = SkyhookStrategy(law, LeakyIntegrator(float(v["velocity_estimator_time_constant_s"]), dt))
-    else:
-        setup.strategy = _build_hinf(v, name, base_dir, settings, setup)
+    setup.strategy = STRATEGY_BUILDERS[v["strategy"]](v, setup)
     return setup
-
-
-def _build_hinf(v: Mapping[str, Any], name: str, base_dir: Optional[Path], settings: RuntimeSettings,
-                setup: ControllerSetup) -> HinfStrategy:
-    from suspension_core.controller_file import ControllerFileError, load_vertex_controllers
-
-    if not v["controller_file"]:
-        raise SetupError("parameter 'controller_file'", f"strategy '{name}' needs a vertex-controller file")
-    path = _resolve(v["controller_file"], base_dir)
-    try:
-        vertex_set = load_vertex_controllers(path)
-    except ControllerFileError as exc:
-        raise SetupError(f"controller file {exc.path}", f"field '{exc.field}': {exc.problem}") from exc
-    source = f"controller file {path}"
-    if name == "lti" and vertex_set.n_params != 0:
-        raise SetupError(source, f"strategy 'lti' needs a one-vertex file, this one has {len(vertex_set.vertices)} "
-                                 f"vertices over {', '.join(vertex_set.parameter_names)}")
-    if name == "lpv" and vertex_set.n_params != 1:
-        raise SetupError(source, f"strategy 'lpv' needs a file with one scheduling parameter (rho1, or e.g. theta "
-                                 f"with rho1 and rho2 linear in it), this one has parameters "
-                                 f"{list(vertex_set.parameter_names)}")
-    if not math.isclose(vertex_set.sample_time_s, settings.sample_time_s, rel_tol=1e-9):
-        raise SetupError(source, f"field 'sample_time_s': {vertex_set.sample_time_s} s differs from the node's "
-                                 f"sample_time_s {settings.sample_time_s} s")
-    scheduler = None
-    if name == "lpv":
-        schedule = ScheduleSettings(
-            rho_min=float(v["rho_min"]), rho_max=float(v["rho_max"]),
-            deflection_min_m=settings.deflection_min_m, deflection_max_m=settings.deflection_max_m,
-            comfort_fraction=float(v["schedule_comfort_fraction"]), limit_fraction=float(v["schedule_limit_fraction"]),
-            attack_time_constant_s=float(v["rho_attack_time_constant_s"]),
-            release_time_constant_s=float(v["rho_release_time_constant_s"]),
-            rate_limit_per_s=float(v["rho_rate_limit_per_s"]), lead_time_s=float(v["schedule_lead_time_s"]))
-        try:
-            scheduler = DeflectionScheduler(schedule, settings.sample_time_s)
-        except ValueError as exc:
-            raise SetupError("schedule parameters", str(exc)) from exc
-    try:
-        strategy = HinfStrategy(vertex_set, scheduler, v["anti_windup"],
-                                divergence_force_n=float(v["divergence_force_factor"]) * settings.force_limit_n)
-    except ValueError as exc:
-        raise SetupError(source + " with anti_windup " + repr(v["anti_windup"]), str(exc)) from exc
-    setup.notes.append(f"controller inputs: {', '.join(vertex_set.inputs)}")
-    setup.notes.append(strategy.anti_windup_note)
-    setup.controller_file = str(path)
-    return strategy
-
-
-def _design_skyhook_law(path: Path) -> Callable[[float, float], float]:
-    """``suspension_control.design.skyhook.skyhook_force`` with the tuned parameters of ``path``."""
-    from suspension_core.skyhook import load_skyhook_parameters, skyhook_force
-
-    alpha, c_sky_n_s_per_m = load_skyhook_parameters(path)
-
-    def law(chassis_velocity_m_s: float, deflection_rate_m_s: float) -> float:
-        return skyhook_force(chassis_velocity_m_s, deflection_rate_m_s, alpha, c_sky_n_s_per_m)
-
-    return law
 
 
 def jump_limit_samples(values: Mapping[str, Any]) -> int:
@@ -340,18 +346,23 @@ class BackgroundBuilder:
         return self._late is not None and self._late.is_alive()
 
     def build(self, values: Mapping[str, Any], what: str = "parameters", **options: Any) -> ControllerSetup:
-        """``build_controller(values, **options)``, or :class:`SetupError` naming ``what``.
+        """``build_controller(values, **options)``, refused naming ``what`` when it cannot be done now.
 
         Raises
         ------
-        SetupError
-            The build failed (its own error, or any other exception as one line), took
-            longer than ``timeout_s``, or a previous one that timed out is still running.
+        ConfigError
+            The build's own refusal (:class:`~suspension_core.parameters.ParameterError`
+            or :class:`~suspension_core.errors.ConfigError`), as is.
+        TimeoutError
+            The build took longer than ``timeout_s``, or a previous one that timed out is
+            still running; the message names ``what``.
+        RuntimeError
+            Any other failure of the build, as one line naming ``what``.
         """
         if self.busy:
-            raise SetupError(what, f"refused: the change of {self._late_what}, refused after load_timeout_s "
-                                   f"({self.timeout_s:g} s), is still loading "
-                                   f"({time.monotonic() - self._late_since:.1f} s so far): retry later")
+            raise TimeoutError(f"{what}: refused: the change of {self._late_what}, refused after load_timeout_s "
+                               f"({self.timeout_s:g} s), is still loading "
+                               f"({time.monotonic() - self._late_since:.1f} s so far): retry later")
         outcome: dict[str, Any] = {}
         done = threading.Event()
 
@@ -368,11 +379,11 @@ class BackgroundBuilder:
         thread.start()
         if not done.wait(self.timeout_s):
             self._late, self._late_since, self._late_what = thread, started, what
-            raise SetupError(what, f"not loaded and built within load_timeout_s ({self.timeout_s:g} s): refused, "
-                                   "the law in use stays")
+            raise TimeoutError(f"{what}: not loaded and built within load_timeout_s ({self.timeout_s:g} s): "
+                               "refused, the law in use stays")
         error = outcome.get("error")
-        if isinstance(error, SetupError):
+        if isinstance(error, ConfigError):
             raise error
         if error is not None:
-            raise SetupError(what, f"{type(error).__name__}: {' '.join(str(error).split())}")
+            raise RuntimeError(f"{what}: {type(error).__name__}: {' '.join(str(error).split())}") from error
         return outcome["setup"]

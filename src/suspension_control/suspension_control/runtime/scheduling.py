@@ -1,6 +1,6 @@
 """Scheduling of the LPV controller: rho1 from the measured suspension deflection.
 
-method.md Section 5: rho1 = rho_max (comfort) while |z_def| is far from the travel bound
+docs/method.md Section 5: rho1 = rho_max (comfort) while |z_def| is far from the travel bound
 on its side, decreasing to rho_min (deflection control) as z_def approaches that bound.
 With the bound on the side of z_def written b (``deflection_max_m`` for z_def >= 0,
 ``-deflection_min_m`` for z_def < 0) and the ratio r = |z_def| / b:

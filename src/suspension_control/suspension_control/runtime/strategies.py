@@ -22,15 +22,14 @@ from __future__ import annotations
 
 import math
 from operator import itemgetter
-from typing import Callable, Optional
+from typing import Callable, Optional, Union
 
 import numpy as np
 
+from suspension_core.controller_file import VertexControllerSet
 from suspension_core.polytope import polytope_weights
-from suspension_control.runtime.blended_controller import BlendedController, choose_anti_windup, controller_inputs
+from suspension_control.runtime.blended_controller import BlendedController, choose_anti_windup
 from suspension_control.runtime.scheduling import DeflectionScheduler
-
-STRATEGY_NAMES = ("passive", "skyhook", "lti", "lpv")
 
 
 class PassiveStrategy:
@@ -109,7 +108,7 @@ class SkyhookStrategy:
     ----------
     law : callable
         ``law(sprung_velocity_m_s, deflection_rate_m_s) -> force_n``: the skyhook law
-        with its tuned parameters bound (from ``suspension_control.design.skyhook``).
+        with its tuned parameters bound (:func:`suspension_core.skyhook.skyhook_force`).
     estimator : LeakyIntegrator
         The chassis velocity estimator.
     """
@@ -163,9 +162,9 @@ class HinfStrategy:
     #: (``suspension_core.linear_models.CONTROLLER_INPUTS``), in this order.
     MEASURED_INPUTS: tuple[str, ...] = ("deflection_m", "sprung_accel_m_s2")
 
-    def __init__(self, vertex_set: object, scheduler: Optional[DeflectionScheduler], anti_windup: str,
+    def __init__(self, vertex_set: VertexControllerSet, scheduler: Optional[DeflectionScheduler], anti_windup: str,
                  divergence_force_n: float) -> None:
-        inputs = controller_inputs(vertex_set)
+        inputs = tuple(vertex_set.inputs)
         missing = [name for name in inputs if name not in self.MEASURED_INPUTS]
         if missing or not inputs:
             raise ValueError(f"the runtime does not measure the controller inputs {missing or inputs} "
@@ -197,18 +196,17 @@ class HinfStrategy:
             if scheduler.settings.rho_min < low or scheduler.settings.rho_max > high:
                 raise ValueError(f"schedule range [{scheduler.settings.rho_min}, {scheduler.settings.rho_max}] "
                                  f"is outside the controller's {vertex_set.parameter_names[0]} bounds [{low}, {high}]")
-            # The polytope weights are affine in rho for one parameter, so two calls of the
-            # design's polytope_weights at the bounds give them exactly; evaluating it per
-            # update would cost about 12 us, this costs well under 1 us.
+            # The polytope weights (suspension_core.polytope.polytope_weights, their one
+            # home) are affine in rho for one parameter, so their values at the two bounds
+            # give them exactly: w(rho) = w(low) + (rho - low) (w(high) - w(low)) / (high - low).
+            # The update evaluates that form from scalars, with no call and no
+            # comprehension: polytope_weights itself costs about 12 us per update, each
+            # Python call about 1 us with the cold caches of the 1 kHz loop.
             alpha_low = polytope_weights(np.array([low]), bounds)
             alpha_slope = (polytope_weights(np.array([high]), bounds) - alpha_low) / (high - low)
             if alpha_low.size != 2:
                 raise ValueError(f"one scheduling parameter means 2 vertices, the file has {alpha_low.size}")
-            self._alpha_low = [float(v) for v in alpha_low]
-            self._alpha_slope = [float(v) for v in alpha_slope]
-            # The same as scalars: the update builds its two weights directly, with no
-            # comprehension (each call costs about 1 us with the cold caches of the 1 kHz loop).
-            (self._low0, self._low1), (self._slope0, self._slope1) = self._alpha_low, self._alpha_slope
+            (self._low0, self._low1), (self._slope0, self._slope1) = alpha_low.tolist(), alpha_slope.tolist()
             self._rho_low = low
         #: Vertex weights of the latest update (before the first: those of the schedule's start, comfort).
         self.alpha: list[float] = [1.0] * self.controller.n_vertices
@@ -221,15 +219,14 @@ class HinfStrategy:
         self._requested = 0.0
 
     def alpha_of(self, rho: float) -> list[float]:
-        """Vertex weights at ``rho`` (the design's polytope formula, see above)."""
-        t = rho - self._rho_low
-        return [low + slope * t for low, slope in zip(self._alpha_low, self._alpha_slope)]
+        """Vertex weights at ``rho``: :func:`~suspension_core.polytope.polytope_weights` of the file's bounds."""
+        return polytope_weights(np.array([rho], dtype=float), self.vertex_set.bounds).tolist()
 
     def compute(self, deflection_m: float, deflection_rate_m_s: float, sprung_accel_m_s2: float) -> float:
         if self.scheduler is not None:
             rho = self.scheduler.update(deflection_m, deflection_rate_m_s)
             self.rho = rho
-            t = rho - self._rho_low
+            t = rho - self._rho_low  # polytope_weights in its affine form (see __init__)
             self.alpha = alpha = [self._low0 + self._slope0 * t, self._low1 + self._slope1 * t]
         else:
             alpha = self.alpha
@@ -255,7 +252,7 @@ class HinfStrategy:
         if self.scheduler is not None:
             self.scheduler.reset()
 
-    def take_state_from(self, other: object) -> None:
+    def take_state_from(self, other: Strategy) -> None:
         """Start from ``other``'s controller state (and rho) when it runs the same controllers.
 
         Used on a change of schedule parameters: the law then changes only by its
@@ -268,3 +265,7 @@ class HinfStrategy:
             self.controller.set_state(other.controller.state)
             if self.scheduler is not None and other.scheduler is not None:
                 self.scheduler.reset(other.scheduler.rho)
+
+
+#: Any of the strategies (the interface of the module docstring).
+Strategy = Union[PassiveStrategy, SkyhookStrategy, HinfStrategy]
