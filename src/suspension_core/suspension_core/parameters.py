@@ -215,7 +215,9 @@ class ParameterTable:
             if spec.choices:
                 limits = ", ".join(spec.choices)
             elif spec.low is not None:
-                limits = f"[{spec.low:g}, {spec.high:g}]"
+                # Whole numbers written out (1073741824, not 1.07374e+09), others short.
+                exact = isinstance(spec.default, int) and not isinstance(spec.default, bool)
+                limits = f"[{int(spec.low)}, {int(spec.high)}]" if exact else f"[{spec.low:g}, {spec.high:g}]"
             else:
                 limits = ""
             change = {AT_MOST_START: "lowered only", AT_LEAST_START: "raised only"}.get(
