@@ -232,16 +232,20 @@ def test_runtime_parameter_changes_are_validated(rclpy_context, start_process, c
         assert time.monotonic() < deadline and plant.proc.poll() is None, plant.output()
         responder.executor.spin_once(timeout_sec=0.05)
 
-    def set_one(name, value):
-        future = client.set_parameters([Parameter(name, value=value)])
+    def answer(future):
         while not future.done():
             assert time.monotonic() < deadline, "no answer from the plant's parameter service"
             responder.executor.spin_once(timeout_sec=0.01)
-        return future.result().results[0]
+        return future.result()
+
+    def set_one(name, value):
+        return answer(client.set_parameters([Parameter(name, value=value)])).results[0]
 
     assert set_one("watchdog_timeout_s", 0.01).successful          # tightening the safety net: allowed
     loosened = set_one("watchdog_timeout_s", 0.05)                  # loosening it: never, during a run
-    assert not loosened.successful and "only be lowered" in loosened.reason and "0.02" in loosened.reason
+    assert not loosened.successful and "0.02" in loosened.reason   # refused, naming the start value: the bound
+    described = answer(client.describe_parameters(["watchdog_timeout_s"])).descriptors[0]
+    assert "run-time envelope" in described.additional_constraints and "0.02" in described.additional_constraints
     assert not set_one("lockstep_timeout_s", 5.0).successful
     refused = set_one("backend", "mujoco")
     assert not refused.successful and "read-only" in refused.reason
