@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from rclpy.duration import Duration
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -121,12 +121,13 @@ def _path_parameter(values: dict[str, Any], name: str) -> Path:
 class SubscriptionWaiter:
     """Wait on one subscription without an executor, and take its messages one by one.
 
-    The waits of the lockstep loop (one per step, woken by the answer, a timeout or
-    Ctrl-C) go through rclpy's wait set, which Jazzy's rclpy only has in its private
-    implementation module (``rclpy.impl.implementation_singleton``); an executor's
-    ``spin_once`` is the public way, and costs the lockstep loop a good part of its
-    throughput (docs/plant.md, "How commands are received"). This class is the one place
-    that uses the private call.
+    The one place that uses rclpy's private API: Jazzy's rclpy has its wait set only in
+    ``rclpy.impl.implementation_singleton``. The public ways measured worse (docs/plant.md,
+    "How commands are received"): waiting with ``spin_once(timeout)`` of a
+    SingleThreadedExecutor halves the lockstep throughput; the EventsExecutor keeps it,
+    but its ``spin_once(0)`` costs about 100 us even with nothing to take, and the
+    real-time loop, which takes what came once per step, runs late 2.5 to 4 times as often.
+    The wait wakes on a message, the timeout, or Ctrl-C / SIGTERM (the signal guard condition).
 
     Parameters
     ----------
@@ -278,6 +279,8 @@ class PlantNode(Node):
         if k % SERVICE_PERIOD_STEPS == 0:
             try:
                 self._service_executor.spin_once(timeout_sec=0.0)
+            except ExternalShutdownException:
+                return  # Ctrl-C or SIGTERM: the pacer's next wait ends the run as interrupted
             except Exception as exc:  # a failing service request must not stop the simulation
                 self.get_logger().error(f"parameter service request failed: {type(exc).__name__}: {exc}")
 
