@@ -6,8 +6,8 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(exclude=["test", "tests"]),
-    # MJCF templates and default tables ship inside the Python package.
-    package_data={package_name: ["models/*.xml", "models/*.yaml"]},
+    # The MJCF model ships inside the Python package.
+    package_data={package_name: ["models/*.xml"]},
     include_package_data=True,
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),

@@ -1,4 +1,8 @@
-"""The 2-DOF plant backend against an independent linear simulation and its physics limits."""
+"""The 2-DOF plant backend against an independent linear simulation and its physics limits.
+
+The reference is the linear 2-DOF model of the core (suspension_core.linear_models,
+`docs/method.md` Section 1) simulated by scipy; the backend integrates its own force law.
+"""
 from __future__ import annotations
 
 import numpy as np
@@ -7,6 +11,7 @@ from scipy import signal
 
 from quarter_car_sim.plant import PlantBackend, make_backend
 from quarter_car_sim.roads import StepRoad
+from suspension_core.linear_models import quarter_car
 from suspension_core.vehicle import VehicleParameters
 
 CAR = VehicleParameters()
@@ -15,14 +20,9 @@ DT = 1e-3
 
 
 def linear_model(car: VehicleParameters, damping: float) -> signal.StateSpace:
-    """x = [z_s, z_s', z_us, z_us'], inputs [z_r, u], outputs x (written out from method.md, Section 1)."""
-    ms, mus, k, c, kt = car.sprung_mass_kg, car.unsprung_mass_kg, car.spring_stiffness_n_m, damping, car.tire_stiffness_n_m
-    a = np.array([[0, 1, 0, 0],
-                  [-k / ms, -c / ms, k / ms, c / ms],
-                  [0, 0, 0, 1],
-                  [k / mus, c / mus, -(k + kt) / mus, -c / mus]])
-    b = np.array([[0, 0], [0, 1 / ms], [0, 0], [kt / mus, -1 / mus]])
-    return signal.StateSpace(a, b, np.eye(4), np.zeros((4, 2)))
+    """x = [z_s, z_s', z_us, z_us'], inputs [z_r, u], outputs x."""
+    model = quarter_car(car, damping)
+    return signal.StateSpace(model.A, model.B, np.eye(4), np.zeros((4, 2)))
 
 
 def run(backend: PlantBackend, steps: int, force=lambda k, s: 0.0):
