@@ -35,6 +35,22 @@ def _rod_inertia(mass_kg: float, length_m: float) -> float:
     return mass_kg * length_m ** 2 / 12.0 + 1e-5
 
 
+def _set_arm(body: mujoco.MjsBody, geom: mujoco.MjsGeom, inner: tuple[float, float], outer: tuple[float, float],
+             mass_kg: float) -> tuple[float, float]:
+    """An arm hinged to its parent at ``inner``: a rod to ``outer``, its centre of mass half-way.
+
+    Returns the arm's (dy, dz) from ``inner`` to ``outer``.
+    """
+    body.pos = [0.0, inner[0], inner[1]]
+    dy, dz = outer[0] - inner[0], outer[1] - inner[1]
+    body.ipos = [0.0, 0.5 * dy, 0.5 * dz]
+    body.mass = mass_kg
+    ixx = _rod_inertia(mass_kg, math.dist(inner, outer))
+    body.inertia = [ixx, 1e-4 * mass_kg, ixx]
+    geom.fromto = [0.0, 0.0, 0.0, 0.0, dy, dz]
+    return dy, dz
+
+
 def static_tire_deflection_m(vehicle: VehicleParameters) -> float:
     """The tire's compression under the car's weight at rest, ``(m_s + m_us) g / k_t`` [m]."""
     return (vehicle.sprung_mass_kg + vehicle.unsprung_mass_kg) * vehicle.gravity_m_s2 / vehicle.tire_stiffness_n_m
@@ -61,7 +77,6 @@ def set_corner(spec: mujoco.MjSpec, geometry: CornerGeometry, unsprung_mass_kg: 
     masses = {k: geometry.mass_fractions[k] * unsprung_mass_kg for k in PART_NAMES}
     a_l, b_l, a_u, b_u, w0 = (p["lower_arm_inner_m"], p["lower_arm_outer_m"], p["upper_arm_inner_m"],
                               p["upper_arm_outer_m"], p["wheel_centre_m"])
-    lower_len, upper_len, upright_len = math.dist(a_l, b_l), math.dist(a_u, b_u), math.dist(b_l, b_u)
     r = geometry.tire_radius_m
 
     def body(name: str) -> mujoco.MjsBody:
@@ -72,17 +87,10 @@ def set_corner(spec: mujoco.MjSpec, geometry: CornerGeometry, unsprung_mass_kg: 
 
     spec.site(prefix + "strut_top").pos = [0.0, p["strut_top_m"][0], p["strut_top_m"][1]]
     # Lower arm: hinged to the body at A_l, its outer end B_l carries the upright.
-    lower = body("lower_arm")
-    lower.pos = [0.0, a_l[0], a_l[1]]
+    lower_dy, lower_dz = _set_arm(body("lower_arm"), geom("lower_arm"), a_l, b_l, masses["lower_arm"])
     pivot = spec.joint(prefix + "lower_arm_pivot")
     pivot.range = list(lower_arm_range_rad)
     pivot.solref_limit = [geometry.end_stop_time_constant_s, 1.0]
-    lower_dy, lower_dz = b_l[0] - a_l[0], b_l[1] - a_l[1]
-    lower.ipos = [0.0, 0.5 * lower_dy, 0.5 * lower_dz]
-    lower.mass = masses["lower_arm"]
-    lower_ixx = _rod_inertia(masses["lower_arm"], lower_len)
-    lower.inertia = [lower_ixx, 1e-4 * masses["lower_arm"], lower_ixx]
-    geom("lower_arm").fromto = [0.0, 0.0, 0.0, 0.0, lower_dy, lower_dz]
     spec.site(prefix + "strut_bottom").pos = [0.0, p["strut_bottom_m"][0] - a_l[0], p["strut_bottom_m"][1] - a_l[1]]
     # Upright: from the lower ball joint B_l to the upper one B_u, the wheel on its spindle.
     upright = body("upright")
@@ -90,7 +98,7 @@ def set_corner(spec: mujoco.MjSpec, geometry: CornerGeometry, unsprung_mass_kg: 
     upright_dy, upright_dz = b_u[0] - b_l[0], b_u[1] - b_l[1]
     upright.ipos = [0.0, 0.5 * upright_dy, 0.5 * upright_dz]
     upright.mass = masses["upright"]
-    upright_ixx = _rod_inertia(masses["upright"], upright_len)
+    upright_ixx = _rod_inertia(masses["upright"], math.dist(b_l, b_u))
     upright.inertia = [upright_ixx, upright_ixx, 1e-3 * masses["upright"]]
     geom("upright").fromto = [0.0, 0.0, 0.0, 0.0, upright_dy, upright_dz]
     wheel_dy, wheel_dz = w0[0] - b_l[0], w0[1] - b_l[1]
@@ -105,14 +113,7 @@ def set_corner(spec: mujoco.MjSpec, geometry: CornerGeometry, unsprung_mass_kg: 
     tire_visual = geom("tire_visual")
     tire_visual.size = [r, tire_visual.size[1], tire_visual.size[2]]
     # Upper arm: hinged to the body at A_u; its outer end B_u is the loop-closing ball joint.
-    upper = body("upper_arm")
-    upper.pos = [0.0, a_u[0], a_u[1]]
-    upper_dy, upper_dz = b_u[0] - a_u[0], b_u[1] - a_u[1]
-    upper.ipos = [0.0, 0.5 * upper_dy, 0.5 * upper_dz]
-    upper.mass = masses["upper_arm"]
-    upper_ixx = _rod_inertia(masses["upper_arm"], upper_len)
-    upper.inertia = [upper_ixx, 1e-4 * masses["upper_arm"], upper_ixx]
-    geom("upper_arm").fromto = [0.0, 0.0, 0.0, 0.0, upper_dy, upper_dz]
+    upper_dy, upper_dz = _set_arm(body("upper_arm"), geom("upper_arm"), a_u, b_u, masses["upper_arm"])
     ball_joint = spec.equality(prefix + "upper_ball_joint")
     data = list(ball_joint.data)
     data[0:3] = [0.0, upper_dy, upper_dz]  # the connect anchor, in the upper arm's frame
