@@ -231,3 +231,30 @@ def test_any_tables_object_with_the_two_methods_works() -> None:
     for _ in range(300):
         a, b = duck.step(0.0), linear.step(0.0)
     assert a.sprung_height_m == pytest.approx(b.sprung_height_m, abs=1e-9)
+
+
+def test_the_default_geometry_follows_the_path_policy_and_names_the_parameter(tmp_path: Path, monkeypatch) -> None:
+    from quarter_car_sim.models.corner_geometry import default_geometry_file
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("SUSPENSION_ROOT", str(REPO))
+    assert default_geometry_file() == GEOMETRY.resolve()          # the repository root, from anywhere
+    monkeypatch.delenv("SUSPENSION_ROOT")
+    with pytest.raises(ConfigError) as err:
+        default_geometry_file()
+    assert err.value.field == "geometry_file" and "mujoco_geometry.yaml" in str(err.value)
+
+
+def test_the_mjcf_asset_loads_by_itself_and_the_backend_sets_it_from_the_files() -> None:
+    import mujoco
+
+    from quarter_car_sim.models.quarter_car_model import MODEL_FILE
+
+    nominal = mujoco.MjModel.from_xml_path(str(MODEL_FILE))
+    built = MujocoBackend(VEHICLE, FlatRoad()).model
+    assert [nominal.body(i).name for i in range(nominal.nbody)] == [built.body(i).name for i in range(built.nbody)]
+    # The asset holds the shipped car rounded; the backend sets the exact values.
+    np.testing.assert_allclose(nominal.body_mass, built.body_mass, rtol=1e-5)
+    np.testing.assert_allclose(nominal.jnt_range, built.jnt_range, atol=1e-6)
+    heavier = MujocoBackend(VehicleParameters(sprung_mass_kg=400.0), FlatRoad()).model
+    assert heavier.body_mass[heavier.body("chassis").id] == 400.0
