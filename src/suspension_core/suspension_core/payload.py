@@ -2,7 +2,7 @@
 
 The payload acts as a vertical force ``F = -m_payload g r(t)`` on the chassis (downward),
 ramped in by the half-cosine window ``r(t)`` of
-:func:`quarter_car_sim.roads.half_cosine_ramp` from ``start_time_s`` over
+:func:`suspension_core.profiles.half_cosine_ramp` from ``start_time_s`` over
 ``ramp_time_s`` (an ideal step at ``start_time_s`` when ``ramp_time_s`` is 0). Only the
 weight is modelled: the payload's inertia is not added to ``m_s``.
 
