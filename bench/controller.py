@@ -47,11 +47,11 @@ def percentiles(values: list[float]) -> str:
 
 def bench_compute(updates: int, controller_file: str | None = None) -> None:
     import rclpy
-    from suspension_msgs.msg import ForceCommand, PlantMeasurement
+    import yaml
 
     from suspension_control.runtime.configuration import build_controller
     from suspension_control.runtime.supervisor import ControllerRuntime
-    import yaml
+    from suspension_msgs.msg import ForceCommand, PlantMeasurement
 
     values = yaml.safe_load((REPO / "config/nodes/controller/lpv.yaml").read_text())["controller_node"]["ros__parameters"]
     if controller_file:
@@ -154,8 +154,8 @@ def bench_realtime(duration_s: float, controller_file: str | None = None) -> Non
     import rclpy
 
     from suspension_control.nodes.controller_node import ControllerNode
-    from suspension_ros.executors import make_executor
     from suspension_control.runtime.loop import PeriodicLoop, WindowStatistics
+    from suspension_ros.executors import make_executor
 
     print(f"== real-time loop, {duration_s:.0f} s each, the 2-DOF plant node running in real time")
     plant = start_plant("realtime", 2 * duration_s + 15.0, "iso8608_class_c.yaml", 0)

@@ -63,6 +63,7 @@ def bench_loop(changes: int, switch_interval_s: float) -> None:
     from rcl_interfaces.srv import SetParameters
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
+
     from suspension_msgs.msg import ControllerStatus
 
     controller = subprocess.Popen(

@@ -111,6 +111,7 @@ def trial(name: str) -> str:
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import QoSProfile, ReliabilityPolicy
+
     from suspension_msgs.msg import ControllerStatus
 
     env = transport_env(name, claim_domain_id())

@@ -126,6 +126,7 @@ def serve_responder(mode: str) -> None:
     from rclpy.executors import ExternalShutdownException
     from rclpy.node import Node
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
     from suspension_msgs.msg import ForceCommand, PlantMeasurement
 
     qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=100)
@@ -218,6 +219,7 @@ def ping_ceiling(steps: int, mode: str) -> float:
     from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
     from rclpy.node import Node
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
     from suspension_msgs.msg import ForceCommand, PlantMeasurement
 
     env = _env()

@@ -163,9 +163,9 @@ def progress_cost(folder: Path, messages: int = 20000, repeats: int = 3) -> None
     from rclpy.context import Context
     from rclpy.parameter import Parameter
     from rclpy.serialization import serialize_message
-    from suspension_msgs.msg import PlantMeasurement, RecorderProgress
 
     from suspension_control.nodes.recorder_node import RecorderNode
+    from suspension_msgs.msg import PlantMeasurement, RecorderProgress
     from suspension_ros.qos import PROGRESS_QOS
 
     context = Context()

@@ -72,8 +72,7 @@ def bare_publisher(bag_path: str, rate: float) -> None:
     import rclpy
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-    from suspension_control.recording import message_class
-    from suspension_control.recording import read_bag
+    from suspension_control.recording import message_class, read_bag
     from suspension_control.recording.playback import playback_schedule
 
     rclpy.init()
@@ -105,6 +104,7 @@ class Receiver:
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.node import Node
         from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
         from suspension_msgs.msg import ControllerStatus, ForceCommand, PlantMeasurement
 
         qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=10000)

@@ -99,10 +99,10 @@ def _controller_set(controllers, inputs=("deflection_m",), c0_n_s_per_m: float =
     """
     import numpy as np
 
-    from suspension_core.vehicle import VehicleParameters
     from suspension_core.controller_file import ControllerVertex, VertexControllerSet, design_hash
-    from suspension_core.state_space import StateSpace
     from suspension_core.discretize import discretize
+    from suspension_core.state_space import StateSpace
+    from suspension_core.vehicle import VehicleParameters
 
     controllers = [controllers] if hasattr(controllers, "A") else list(controllers)
     lpv = len(controllers) == 2

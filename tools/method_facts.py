@@ -34,8 +34,7 @@ from suspension_control.design.hinf_norm import hinf_norm
 from suspension_control.design.lmi import closed_loop, synthesize_lti
 from suspension_control.design.static_load import static_stiffness_n_m
 from suspension_control.design.study import gamma_floor
-from suspension_control.design.weights import (SensorModel, UnitConvention, generalized_plant,
-                                               implemented_controller)
+from suspension_control.design.weights import SensorModel, UnitConvention, generalized_plant, implemented_controller
 from suspension_core.controller_file import load_vertex_controllers
 from suspension_core.discretize import discretize
 from suspension_core.state_space import StateSpace

@@ -19,9 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-
-from test_controller_node import EXAMPLE_LTI, TEST_SCHEDULE, PlantStandIn, controller_argv, sine, \
-    write_test_lpv_file
+from test_controller_node import EXAMPLE_LTI, TEST_SCHEDULE, PlantStandIn, controller_argv, sine, write_test_lpv_file
 from test_controller_node_plant import Listener
 
 pytestmark = pytest.mark.ros

@@ -36,11 +36,11 @@ def controller_argv(params_file: str, *overrides: str) -> list[str]:
 
 def write_test_lpv_file(path: Path, gains_n_m: tuple[float, float] = (5000.0, 1250.0)) -> Path:
     """A valid two-vertex file over rho1 in [0.1, 0.9]: u_hinf = -(500 (1 + i) + g_i / (s / w + 1)) z_def."""
-    from suspension_core.vehicle import VehicleParameters
     from suspension_core.controller_file import (ControllerVertex, VertexControllerSet, design_hash,
                                                  save_vertex_controllers)
     from suspension_core.discretize import discretize
     from suspension_core.state_space import StateSpace
+    from suspension_core.vehicle import VehicleParameters
 
     w = 2 * math.pi * 5.0
     vertices = []
@@ -63,6 +63,7 @@ class PlantStandIn:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
         from suspension_msgs.msg import ControllerStatus, ForceCommand, PlantMeasurement
 
         self.node = rclpy.create_node("plant_stand_in", context=context)

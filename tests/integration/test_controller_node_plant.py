@@ -30,6 +30,7 @@ class Listener:
     def __init__(self, context) -> None:
         import rclpy
         from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
         from suspension_msgs.msg import ForceCommand, PlantMeasurement
 
         self.node = rclpy.create_node("listener", context=context)
@@ -151,6 +152,7 @@ def test_two_input_controller_against_the_two_dof_plant_applies_the_file_law(
     u = C_d x + D_d y - c0 z_def', y = [z_def, z_s''], clipped to the force bound.
     """
     import numpy as np
+
     from suspension_core.controller_file import load_vertex_controllers
     from suspension_core.linear_models import static_gain_controller
 

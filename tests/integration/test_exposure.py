@@ -85,11 +85,11 @@ class Probe:
     """Counts the force commands and measurements on the graph (best effort: matches any writer)."""
 
     def __init__(self, context) -> None:
+        import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import QoSProfile, ReliabilityPolicy
-        from suspension_msgs.msg import ForceCommand, PlantMeasurement
 
-        import rclpy
+        from suspension_msgs.msg import ForceCommand, PlantMeasurement
 
         qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT)
         self.node = rclpy.create_node("exposure_probe", context=context)

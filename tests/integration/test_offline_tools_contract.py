@@ -16,9 +16,9 @@ from typing import Iterator
 
 import pytest
 
-from suspension_core.cli import EXIT_FAILURE, EXIT_OK, EXIT_USAGE
 from suspension_control.analysis.synthetic import simulate_step, write_synthetic_bag
 from suspension_control.recording import BagWriter, MessageDecoder, read_bag
+from suspension_core.cli import EXIT_FAILURE, EXIT_OK, EXIT_USAGE
 
 pytestmark = pytest.mark.slow
 

@@ -32,6 +32,7 @@ class Responder:
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.node import Node
         from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
         from suspension_msgs.msg import ForceCommand, PlantMeasurement
 
         # The project's sample QoS (docs/interfaces.md): deeper than any recorder window.
@@ -298,11 +299,10 @@ def test_a_lost_lockstep_controller_ends_the_run(rclpy_context, start_process, c
 def test_a_killed_controller_process_ends_the_run(start_process, config_dir, tmp_path, rclpy_context):
     import signal
 
-    from rclpy.qos import qos_profile_sensor_data
-    from rosgraph_msgs.msg import Clock
-
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
+    from rclpy.qos import qos_profile_sensor_data
+    from rosgraph_msgs.msg import Clock
 
     controller = start_process(["ros2", "run", "suspension_control", "responder", "--ros-args",
                                 "-p", "damping_n_s_m:=1500.0"], name="responder")

@@ -23,7 +23,6 @@ from pathlib import Path
 from typing import Iterator
 
 import pytest
-
 from test_recording import TOPICS, ProgressListener, Publishers, recorder_cmd
 
 pytestmark = [pytest.mark.ros]

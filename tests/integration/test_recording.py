@@ -37,8 +37,8 @@ class Publishers:
     def __init__(self, context) -> None:
         from rclpy.node import Node
         from rclpy.qos import QoSProfile, ReliabilityPolicy
-        from suspension_msgs.msg import ControllerStatus, ForceCommand, PlantMeasurement
 
+        from suspension_msgs.msg import ControllerStatus, ForceCommand, PlantMeasurement
         from suspension_ros.qos import SAMPLE_QOS
 
         qos = SAMPLE_QOS  # as the plant and the controller publish (depth 100 lost samples under load)
@@ -100,6 +100,7 @@ class ProgressListener:
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.node import Node
         from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
         from suspension_msgs.msg import RecorderProgress
 
         self.node = Node("progress_listener", context=context)
@@ -239,6 +240,7 @@ def test_sigterm_and_idle_stop_close_the_bag(tmp_path: Path, start_process, publ
 def test_sigkill_leaves_a_file_whose_complete_chunks_read(tmp_path: Path, start_process, publishers) -> None:
     from rclpy.serialization import deserialize_message
     from rosbags.highlevel import AnyReader
+
     from suspension_control.recording import BagDamagedWarning, read_bag, recover_bag
 
     bag = tmp_path / "killed.mcap"

@@ -11,13 +11,13 @@ from typing import Iterable, Sequence
 import numpy as np
 import pytest
 
-from suspension_core.cli import EXIT_FAILURE, EXIT_OK
 from suspension_control.analysis import analyze_bags, check_bag, load_run
 from suspension_control.analysis.integrity import MAX_STREAMS, SHOWN_RANGES
 from suspension_control.analysis.synthetic import simulate_step, write_synthetic_bag
 from suspension_control.cli.analyze import main as analyze_main
 from suspension_control.recording import BagWriter, QosProfile, recover_bag
 from suspension_control.recording.cdr import MessageEncoder
+from suspension_core.cli import EXIT_FAILURE, EXIT_OK
 
 M_TYPE, C_TYPE, S_TYPE = ("suspension_msgs/msg/PlantMeasurement", "suspension_msgs/msg/ForceCommand",
                           "suspension_msgs/msg/ControllerStatus")

@@ -180,6 +180,7 @@ def test_two_input_round_trip_is_exact(two_input, tmp_path: Path) -> None:
 def test_design_hash_includes_the_inputs() -> None:
     import hashlib
     import json
+
     from suspension_core.controller_file import design_hash
     metadata = {"vehicle": {"sprung_mass_kg": 315.0}, "weights": {"u_gain": 0.05}, "unit_convention": "not hashed"}
     args = (metadata, 1e-3, "tustin", 1500.0)

@@ -4,8 +4,7 @@ import math
 import pytest
 
 from suspension_core.errors import ConfigError
-from suspension_core.parameters import (AT_LEAST_START, AT_MOST_START, ParameterError, ParameterSpec,
-                                        ParameterTable)
+from suspension_core.parameters import AT_LEAST_START, AT_MOST_START, ParameterError, ParameterSpec, ParameterTable
 
 
 def table() -> ParameterTable:

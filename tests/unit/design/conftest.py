@@ -7,8 +7,8 @@ from typing import Callable
 import pytest
 import yaml
 
-from suspension_core.vehicle import VehicleParameters
 from suspension_control.design.weights import UnitConvention, WeightParameters
+from suspension_core.vehicle import VehicleParameters
 
 
 @pytest.fixture(scope="session")

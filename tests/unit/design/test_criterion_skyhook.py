@@ -6,14 +6,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from suspension_core.controller_file import load_vertex_controllers
 from suspension_control.design.criterion import (V_COMFORT, band_integral, criterion_terms, grid_study,
                                                  normalized_criterion, passive_terms)
 from suspension_control.design.discretization_check import compare
-from suspension_core.linear_models import passive_loop
-from suspension_core.state_space import StateSpace
 from suspension_control.design.skyhook import skyhook_loop, skyhook_point
+from suspension_core.controller_file import load_vertex_controllers
+from suspension_core.linear_models import passive_loop
 from suspension_core.skyhook import skyhook_force
+from suspension_core.state_space import StateSpace
 
 SHIPPED = Path(__file__).resolve().parents[3] / "config" / "controllers"
 

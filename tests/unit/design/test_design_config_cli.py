@@ -7,9 +7,9 @@ from pathlib import Path
 import pytest
 import yaml
 
-from suspension_core.errors import ConfigError
 from suspension_control.cli.criterion import main as criterion_main
 from suspension_control.design.design_config import load_design
+from suspension_core.errors import ConfigError
 
 REPO = Path(__file__).resolve().parents[3]
 VEHICLE = str(REPO / "config" / "vehicle" / "renault_scenic.yaml")

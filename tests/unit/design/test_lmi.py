@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 
 from suspension_control.design.hinf_norm import hinf_norm
-from suspension_control.design.lmi import (IllPosedProblemError, check_well_posed, closed_loop,
-                                           synthesize_lti, synthesize_polytopic)
-from suspension_core.state_space import StateSpace
-from suspension_core.polytope import polytope_weights
+from suspension_control.design.lmi import (IllPosedProblemError, check_well_posed, closed_loop, synthesize_lti,
+                                           synthesize_polytopic)
 from suspension_control.design.weights import UnitConvention, WeightParameters, generalized_plant
+from suspension_core.polytope import polytope_weights
+from suspension_core.state_space import StateSpace
 
 
 @pytest.mark.parametrize("rho, relax", [((0.5, 0.5), 0.0), ((0.15, 0.1), 0.02), ((0.8, 1.0), 0.02), ((1.0, 0.1), 0.0)])

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from quarter_car_sim.models.two_dof import TwoDofBackend
-from suspension_core.controller_file import load_vertex_controllers
 from suspension_control.design.discretization_check import compare
+from suspension_core.controller_file import load_vertex_controllers
 from suspension_core.discretize import discretize, sampled_loop
 from suspension_core.linear_models import (controller_loop, feedback_loop, measured_rows, quarter_car,
                                            static_gain_controller)

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from suspension_control.cli.synthesize import main as synthesize_main
-from suspension_core.controller_file import load_vertex_controllers
 from suspension_control.design.criterion import controller_terms
 from suspension_control.design.hinf_norm import frequency_response
+from suspension_core.controller_file import load_vertex_controllers
 
 REPO = Path(__file__).resolve().parents[3]
 

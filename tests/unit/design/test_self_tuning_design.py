@@ -6,21 +6,20 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from suspension_core.errors import ConfigError
 from suspension_control.cli.synthesize import main as synthesize_main
-from suspension_core.controller_file import load_vertex_controllers
 from suspension_control.design.criterion import V_COMFORT, V_ROADHOLDING, controller_terms, passive_terms
 from suspension_control.design.design_config import load_design
 from suspension_control.design.hinf_norm import frequency_response
-from suspension_core.polytope import blend_systems
-from suspension_control.design.interpolated import (common_lyapunov_margin, output_blend_vertices,
-                                                    require_stable_ends)
+from suspension_control.design.interpolated import common_lyapunov_margin, output_blend_vertices, require_stable_ends
 from suspension_control.design.lmi import SynthesisError, closed_loop, synthesize_lti, synthesize_polytopic
-from suspension_core.linear_models import controller_loop
-from suspension_core.state_space import StateSpace
 from suspension_control.design.static_load import (MIN_STATIC_STIFFNESS_FRACTION, payload_response_m,
                                                    static_stiffness_n_m)
 from suspension_control.design.weights import SensorModel, generalized_plant, implemented_controller
+from suspension_core.controller_file import load_vertex_controllers
+from suspension_core.errors import ConfigError
+from suspension_core.linear_models import controller_loop
+from suspension_core.polytope import blend_systems
+from suspension_core.state_space import StateSpace
 
 REPO = Path(__file__).resolve().parents[3]
 VEHICLE = str(REPO / "config" / "vehicle" / "renault_scenic.yaml")

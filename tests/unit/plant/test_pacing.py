@@ -14,8 +14,7 @@ from typing import Any, Callable, Optional
 import pytest
 
 from quarter_car_sim.actuator import Actuator, ActuatorLimits
-from quarter_car_sim.pacing import (LOCKSTEP, REALTIME, Corner, Pacer, PacingFailure,
-                                    PacingSettings, RecorderTracker)
+from quarter_car_sim.pacing import LOCKSTEP, REALTIME, Corner, Pacer, PacingFailure, PacingSettings, RecorderTracker
 from quarter_car_sim.plant import PlantState
 
 MS = 1_000_000

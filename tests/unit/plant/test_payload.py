@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 import yaml
 
-from suspension_core.payload import Payload, payload_from_mapping
 from quarter_car_sim.plant import make_backend
 from quarter_car_sim.roads import FlatRoad
 from quarter_car_sim.scenario import load_scenario
 from suspension_core.errors import ConfigError
+from suspension_core.payload import Payload, payload_from_mapping
 from suspension_core.vehicle import VehicleParameters
 
 REPO = Path(__file__).resolve().parents[3]

@@ -9,11 +9,11 @@ import pytest
 from scipy import signal
 
 from quarter_car_sim.plant import RoadProfile
-from quarter_car_sim.roads import (ISO8608_GD_N0_M3, BumpRoad, ChirpRoad, CsvRoad, FlatRoad, Iso8608Road,
-                                   PotholeRoad, SineRoad, StepRoad, SumRoad, iso8608_gd_n0_m3, iso8608_profile_m)
+from quarter_car_sim.roads import (ISO8608_GD_N0_M3, BumpRoad, ChirpRoad, CsvRoad, FlatRoad, Iso8608Road, PotholeRoad,
+                                   SineRoad, StepRoad, SumRoad, iso8608_gd_n0_m3, iso8608_profile_m)
 from quarter_car_sim.scenario import ROAD_KINDS, load_scenario, road_from_mapping
-from suspension_core.profiles import half_cosine_ramp
 from suspension_core.errors import ConfigError
+from suspension_core.profiles import half_cosine_ramp
 
 REPO = Path(__file__).resolve().parents[3]
 

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 import yaml
 
-from suspension_core.tables import load_suspension_tables, scalar_curve
 from suspension_core.errors import ConfigError
+from suspension_core.tables import load_suspension_tables, scalar_curve
 from suspension_core.vehicle import VehicleParameters
 
 SHIPPED = Path(__file__).resolve().parents[3] / "config" / "vehicle" / "suspension_tables.yaml"

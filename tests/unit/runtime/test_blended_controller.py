@@ -163,8 +163,9 @@ def saturated_mismatch(vertex_set, mode: str, limit_n: float, samples: int = 400
 def test_observer_anti_windup_on_the_shipped_lpv_controllers_keeps_the_state_consistent() -> None:
     """The observer form on the design's own LPV file: auto's choice, and the steady-state mismatch it leaves."""
     from pathlib import Path
-    from suspension_core.controller_file import load_vertex_controllers
+
     from suspension_control.runtime.blended_controller import choose_anti_windup
+    from suspension_core.controller_file import load_vertex_controllers
     vertex_set = load_vertex_controllers(Path(__file__).resolve().parents[3] / "config/controllers/lpv.yaml")
     hanus_reason = conditioning_check(vertex_set)
     mode, _, note = choose_anti_windup(vertex_set, "auto")
@@ -208,6 +209,7 @@ def test_observer_anti_windup_on_the_shipped_lpv_controllers_keeps_the_state_con
 def test_shipped_lpv_blend_at_a_vertex_equals_that_vertex_controller(vertex: int) -> None:
     """The design's own LPV file: alpha of a vertex reproduces that vertex's discrete controller."""
     from pathlib import Path
+
     from suspension_core.controller_file import load_vertex_controllers
     vertex_set = load_vertex_controllers(Path(__file__).resolve().parents[3] / "config/controllers/lpv.yaml")
     alpha = polytope_weights(np.array([vertex_set.bounds[0, vertex]]), vertex_set.bounds)
@@ -275,6 +277,7 @@ def test_two_input_blend_equals_the_matrix_formula_on_random_data(vertex_set_fac
 def test_strategy_passes_the_measurements_in_the_file_input_order(vertex_set_factory, order) -> None:
     """compute(z_def, z_def', z_s'') hands the controller y in its file's order, whatever that order."""
     from dataclasses import replace
+
     from suspension_core.state_space import StateSpace
     base = vertex_set_factory([20000.0], sky_n_s_per_m=(2000.0,))
     columns = [BOTH.index(name) for name in order]
@@ -321,8 +324,9 @@ def test_conditioned_update_with_two_inputs_uses_the_deflection_channel(vertex_s
 def test_anti_windup_choice_without_a_deflection_input(vertex_set_factory) -> None:
     """No deflection input: conditioned is refused with the reason, auto falls back to the observer or none."""
     from dataclasses import replace
-    from suspension_core.state_space import StateSpace
+
     from suspension_control.runtime.blended_controller import choose_anti_windup, observer_gains
+    from suspension_core.state_space import StateSpace
     base = vertex_set_factory([300.0], sky_n_s_per_m=(500.0,))
 
     def accel_only(m):

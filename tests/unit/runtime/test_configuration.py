@@ -5,8 +5,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from suspension_control.runtime.configuration import (PARAMETERS, STRATEGY_BUILDERS, STRATEGY_NAMES,
-                                                      BackgroundBuilder, build_controller, jump_limit_samples)
+from suspension_control.runtime.configuration import (PARAMETERS, STRATEGY_BUILDERS, STRATEGY_NAMES, BackgroundBuilder,
+                                                      build_controller, jump_limit_samples)
 from suspension_control.runtime.strategies import HinfStrategy, LeakyIntegrator, PassiveStrategy, SkyhookStrategy
 from suspension_core.errors import ConfigError
 from suspension_core.parameters import ParameterError, check_runtime_change, check_value, runtime_envelope
@@ -220,6 +220,7 @@ def test_hostile_controller_files_are_refused_at_once(tmp_path: Path, alias_bomb
     """What a run-time controller_file may point at: refused naming the file, before any work."""
     import os
     import tracemalloc
+
     from suspension_core.yaml_io import MAX_YAML_FILE_BYTES
     if kind == "alias_bomb":
         path = alias_bomb

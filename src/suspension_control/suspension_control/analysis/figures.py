@@ -16,7 +16,7 @@ import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first
 import numpy as np  # noqa: E402
 from scipy import signal  # noqa: E402
 
-from suspension_core.cli import write_atomically# noqa: E402
+from suspension_core.cli import write_atomically  # noqa: E402
 
 from .run_data import RunData  # noqa: E402
 

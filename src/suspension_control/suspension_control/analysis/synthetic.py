@@ -13,11 +13,11 @@ from pathlib import Path
 
 import numpy as np
 
+from suspension_control.recording import BagSummary, BagWriter
+from suspension_control.recording.cdr import MessageEncoder
 from suspension_core.discretize import discretize
 from suspension_core.linear_models import passive_loop
 from suspension_core.vehicle import VehicleParameters
-from suspension_control.recording import BagSummary, BagWriter
-from suspension_control.recording.cdr import MessageEncoder
 
 MEASUREMENT_TOPIC = "/suspension/measurement"
 COMMAND_TOPIC = "/suspension/force_command"

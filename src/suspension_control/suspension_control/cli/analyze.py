@@ -22,11 +22,11 @@ import warnings
 from pathlib import Path
 from typing import Sequence
 
-from suspension_core.cli import (EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, check_input_file, check_output_dir,
-                                 print_error)
 from suspension_control.analysis import analyze_bags, integrity_table_text, kpi_table_text
 from suspension_control.analysis.kpis import Window, check_window
 from suspension_control.recording.reader import MAGIC
+from suspension_core.cli import (EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, check_input_file, check_output_dir,
+                                 print_error)
 
 PROG = "analyze"
 

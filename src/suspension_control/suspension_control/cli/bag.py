@@ -21,10 +21,10 @@ import warnings
 from datetime import datetime, timezone
 from typing import Sequence
 
-from suspension_core.cli import (EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, check_input_file, check_output_file,
-                                 print_error)
 from suspension_control.recording import (Bag, BagDamagedWarning, BagReadError, BagWriteError, BagWriteFailed,
                                           describe_write_error, read_bag, recover_bag)
+from suspension_core.cli import (EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, check_input_file, check_output_file,
+                                 print_error)
 
 PROGRAM = "bag"
 

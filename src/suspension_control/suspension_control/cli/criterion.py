@@ -145,8 +145,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(args: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit status (0 ok, 2 bad input, 1 failure)."""
     opts = build_parser().parse_args(args)
-    from suspension_core.controller_file import ControllerFileError, load_vertex_controllers
     from suspension_control.design.design_config import load_design
+    from suspension_core.controller_file import ControllerFileError, load_vertex_controllers
 
     try:
         check_options(opts)
@@ -188,11 +188,11 @@ def _study(opts: argparse.Namespace, spec, weights, lpv, out: Path) -> int:
     """The grid studies, figures and files (after every check)."""
     from suspension_control.design.criterion import TERM_NAMES, V_COMFORT, V_ROADHOLDING, grid_study
     from suspension_control.design.lmi import synthesize_lti
-    from suspension_core.linear_models import controller_loop, passive_loop
     from suspension_control.design.skyhook import skyhook_loop, skyhook_point
-    from suspension_core.skyhook import save_skyhook_parameters
     from suspension_control.design.study import lti_grid
     from suspension_control.design.weights import generalized_plant, implemented_controller
+    from suspension_core.linear_models import controller_loop, passive_loop
+    from suspension_core.skyhook import save_skyhook_parameters
 
     relax = spec.gamma_relaxation if opts.gamma_relaxation is None else opts.gamma_relaxation
     vehicle = spec.vehicle

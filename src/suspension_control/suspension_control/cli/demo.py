@@ -27,11 +27,11 @@ import time
 from pathlib import Path
 from typing import Any
 
+from suspension_control.experiment import NodeSpec, RunError, RunSpec, claim_domain_id, run_closed_loop
 from suspension_core.cli import EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, check_output_dir, print_error
 from suspension_core.errors import ConfigError
 from suspension_core.paths import repository_root, resolve_path
 from suspension_core.yaml_io import load_yaml_file
-from suspension_control.experiment import NodeSpec, RunError, RunSpec, claim_domain_id, run_closed_loop
 
 
 def _require(mapping: Any, key: str, source: Path, where: str) -> Any:

@@ -34,13 +34,12 @@ def build_parser() -> argparse.ArgumentParser:
 def main(args: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit status."""
     opts = build_parser().parse_args(args)
-    from suspension_core.errors import ConfigError
-
-    from suspension_core.controller_file import ControllerFileError, save_vertex_controllers
     from suspension_control.design.criterion import TERM_NAMES, controller_terms, passive_terms
     from suspension_control.design.design_config import load_design, synthesize_design
     from suspension_control.design.lmi import IllPosedProblemError, SynthesisError
     from suspension_control.design.static_load import payload_response_m, static_stiffness_n_m
+    from suspension_core.controller_file import ControllerFileError, save_vertex_controllers
+    from suspension_core.errors import ConfigError
 
     try:
         spec = load_design(opts.design)  # the project's YAML loader refuses devices, huge or binary files

@@ -17,11 +17,11 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from suspension_core.linear_models import OUTPUT_NAMES, controller_loop, passive_loop
+from suspension_core.state_space import StateSpace
 from suspension_core.vehicle import VehicleParameters
 
 from .hinf_norm import frequency_response
-from suspension_core.linear_models import OUTPUT_NAMES, controller_loop, passive_loop
-from suspension_core.state_space import StateSpace
 
 #: The four criterion terms: (name, output of the loop, band [Hz]), in the order of v.
 TERMS: tuple[tuple[str, str, float, float], ...] = (

@@ -13,11 +13,12 @@ from __future__ import annotations
 import numpy as np
 
 from suspension_core.controller_file import VertexControllerSet
-from .criterion import TERM_NAMES, criterion_terms
 from suspension_core.discretize import discretize, sampled_loop, spectral_radius
-from .hinf_norm import frequency_response
 from suspension_core.linear_models import controller_loop, measured_rows, quarter_car
 from suspension_core.state_space import StateSpace
+
+from .criterion import TERM_NAMES, criterion_terms
+from .hinf_norm import frequency_response
 
 
 def discrete_frequency_response(loop: StateSpace, sample_time_s: float, f_hz: np.ndarray) -> np.ndarray:
@@ -79,8 +80,9 @@ def compare(controllers: VertexControllerSet, rho_values: np.ndarray, delay_samp
 
 
 def _discrete_terms(loop_d: StateSpace, T: float) -> np.ndarray:
-    from .criterion import FREQUENCY_STEP_HZ, TERMS
     from suspension_core.linear_models import OUTPUT_NAMES
+
+    from .criterion import FREQUENCY_STEP_HZ, TERMS
 
     values = []
     for _, output, lo, hi in TERMS:

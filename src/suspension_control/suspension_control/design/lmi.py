@@ -33,8 +33,9 @@ from typing import Sequence
 import cvxpy as cp
 import numpy as np
 
-from .hinf_norm import hinf_norm
 from suspension_core.state_space import StateSpace
+
+from .hinf_norm import hinf_norm
 from .weights import GeneralizedPlant
 
 #: Verification tolerance on the closed-loop norm against gamma.

@@ -13,11 +13,10 @@ from typing import Sequence
 import numpy as np
 import scipy.signal
 
-from suspension_core.payload import Payload
-from suspension_core.vehicle import VehicleParameters
-
 from suspension_core.linear_models import feedback_loop, measured_rows, quarter_car
+from suspension_core.payload import Payload
 from suspension_core.state_space import StateSpace
+from suspension_core.vehicle import VehicleParameters
 
 #: Every shipped controller keeps at least this fraction of the spring at DC (static sag at
 #: most 1.25 x the passive car's).

@@ -34,19 +34,18 @@ import rclpy
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-from suspension_msgs.msg import ControllerStatus, ForceCommand, PlantMeasurement
 
-from suspension_core.cli import one_line
-from suspension_core.errors import ConfigError
-from suspension_ros.node_runner import run_node
-from suspension_ros.parameters import declare_table, guard_changes
-from suspension_ros.qos import SAMPLE_QOS
-from suspension_control.runtime.configuration import (PARAMETERS, BackgroundBuilder, build_controller,
-                                                      jump_limit_samples)
+from suspension_control.runtime.configuration import PARAMETERS, BackgroundBuilder, build_controller, jump_limit_samples
 from suspension_control.runtime.loop import PeriodicLoop, WindowStatistics
 from suspension_control.runtime.sequence import COUNTER_MAX, DUPLICATE, JUMP, SequenceMonitor, sequence_advance
 from suspension_control.runtime.supervisor import (FAULT_IMPLAUSIBLE_STAMP, FAULT_INPUT_INTERRUPTED, FAULT_SEQUENCE,
                                                    ControllerRuntime, describe_faults)
+from suspension_core.cli import one_line
+from suspension_core.errors import ConfigError
+from suspension_msgs.msg import ControllerStatus, ForceCommand, PlantMeasurement
+from suspension_ros.node_runner import run_node
+from suspension_ros.parameters import declare_table, guard_changes
+from suspension_ros.qos import SAMPLE_QOS
 
 PROGRAM = "controller_node"
 STATUS_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=10)

@@ -34,17 +34,17 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
-from suspension_msgs.msg import RecorderProgress
 
+from suspension_control.recording import (BagSummary, BagWriteError, BagWriteFailed, BagWriter, QosProfile,
+                                          UnknownMessageTypeError, lookup_definition, message_class)
+from suspension_control.recording.mcap_file import COMPRESSIONS
 from suspension_core.cli import EXIT_FAILURE, EXIT_OK, check_output_file, one_line, print_error
 from suspension_core.parameters import ParameterError, ParameterSpec, ParameterTable
+from suspension_msgs.msg import RecorderProgress
 from suspension_ros.executors import EXECUTOR_KINDS, make_executor
 from suspension_ros.node_runner import run_node
 from suspension_ros.parameters import declare_table, guard_changes
 from suspension_ros.qos import PROGRESS_QOS
-from suspension_control.recording import (BagSummary, BagWriteError, BagWriteFailed, BagWriter, QosProfile,
-                                          UnknownMessageTypeError, lookup_definition, message_class)
-from suspension_control.recording.mcap_file import COMPRESSIONS
 
 PROGRAM = "recorder"
 DEFAULT_TOPICS = ["/suspension/measurement", "/suspension/force_command", "/suspension/controller_status"]

@@ -25,13 +25,13 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock
 
+from suspension_control.recording import BagReadError, UnknownMessageTypeError, message_class, read_bag
+from suspension_control.recording.playback import PlaybackError, ScheduledMessage, playback_schedule
 from suspension_core.cli import (EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, check_input_file, check_params_files,
                                  one_line, print_error)
 from suspension_core.parameters import ParameterError, ParameterSpec, ParameterTable
 from suspension_ros.node_runner import run_node
 from suspension_ros.parameters import declare_table, guard_changes
-from suspension_control.recording import BagReadError, UnknownMessageTypeError, message_class, read_bag
-from suspension_control.recording.playback import PlaybackError, ScheduledMessage, playback_schedule
 
 PROGRAM = "replay"
 DELIVERY_TIMEOUT_S = 10.0  # after the last message: how long reliable subscribers may take to have it all

@@ -12,9 +12,9 @@ import sys
 from typing import Any, Optional
 
 from rclpy.node import Node
-from suspension_msgs.msg import ForceCommand, PlantMeasurement
 
 from suspension_core.parameters import ParameterSpec, ParameterTable
+from suspension_msgs.msg import ForceCommand, PlantMeasurement
 from suspension_ros.node_runner import run_node
 from suspension_ros.parameters import declare_table, guard_changes
 from suspension_ros.qos import SAMPLE_QOS

@@ -21,7 +21,7 @@ class MessageEncoder:
     """
 
     def __init__(self) -> None:
-        from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+        from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
         self._store = get_typestore(Stores.EMPTY)
         self._parse = get_types_from_msg

@@ -348,7 +348,7 @@ class MessageDecoder:
     """Decode CDR messages of a bag with the schemas embedded in it (rosbags type system)."""
 
     def __init__(self, topics: Iterable[TopicInfo]) -> None:
-        from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+        from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
         self._store = get_typestore(Stores.EMPTY)
         self.unsupported: dict[str, str] = {}

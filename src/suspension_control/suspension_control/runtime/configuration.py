@@ -44,6 +44,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping, Optional, TypeVar
 
+from suspension_control.runtime.blended_controller import ANTI_WINDUP_MODES
+from suspension_control.runtime.scheduling import DeflectionScheduler, ScheduleSettings
+from suspension_control.runtime.strategies import (HinfStrategy, LeakyIntegrator, PassiveStrategy, SkyhookStrategy,
+                                                   Strategy)
+from suspension_control.runtime.supervisor import RuntimeSettings
 from suspension_core.controller_file import load_vertex_controllers
 from suspension_core.errors import ConfigError
 from suspension_core.parameters import AT_LEAST_START, AT_MOST_START, ParameterError, ParameterSpec, ParameterTable
@@ -51,11 +56,6 @@ from suspension_core.paths import resolve_path
 from suspension_core.skyhook import load_skyhook_parameters, skyhook_force
 from suspension_core.tables import load_suspension_tables
 from suspension_core.vehicle import VehicleParameters, load_vehicle
-from suspension_control.runtime.blended_controller import ANTI_WINDUP_MODES
-from suspension_control.runtime.scheduling import DeflectionScheduler, ScheduleSettings
-from suspension_control.runtime.strategies import (HinfStrategy, LeakyIntegrator, PassiveStrategy, SkyhookStrategy,
-                                                   Strategy)
-from suspension_control.runtime.supervisor import RuntimeSettings
 
 MODES = ("realtime", "lockstep")
 

@@ -26,10 +26,10 @@ from typing import Callable, Optional, Union
 
 import numpy as np
 
-from suspension_core.controller_file import VertexControllerSet
-from suspension_core.polytope import polytope_weights
 from suspension_control.runtime.blended_controller import BlendedController, choose_anti_windup
 from suspension_control.runtime.scheduling import DeflectionScheduler
+from suspension_core.controller_file import VertexControllerSet
+from suspension_core.polytope import polytope_weights
 
 
 class PassiveStrategy:
