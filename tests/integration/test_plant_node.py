@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import math
 import re
+import signal
 import time
 from pathlib import Path
 
@@ -405,3 +406,19 @@ def test_lockstep_waits_for_a_stalled_recorder_and_the_bag_loses_nothing(rclpy_c
     integrity = check_bag(bag, expected_duration_s=4.0)
     assert integrity.complete, integrity.verdict
     assert (integrity.measurements, integrity.commands, integrity.missing) == (4001, 4001, 0)
+
+
+@pytest.mark.parametrize("after_steps", [1, 97, 503, 1511])
+def test_ctrl_c_in_the_middle_of_a_lockstep_run_exits_0(rclpy_context, start_process, config_dir, tmp_path,
+                                                       after_steps):
+    """Ctrl-C stops a stepping plant cleanly wherever it lands: in a publish, a take or the wait.
+
+    rclpy's handler shuts the context down at once, so a publish or take in flight fails before
+    KeyboardInterrupt arrives; that is the stop the user asked for (exit 0), not a failure.
+    """
+    plant = start_plant(start_process, config_dir, scenario_file(tmp_path, 60.0))
+    responder = Responder(rclpy_context)
+    responder.spin_until(lambda: len(responder.measurements) >= after_steps, plant)
+    plant.proc.send_signal(signal.SIGINT)
+    code = responder.serve(plant)
+    assert code == 0 and "Traceback" not in plant.output() and "error" not in plant.output(), plant.output()

@@ -125,12 +125,18 @@ def run_node(program: str, make_node: Callable[[], Any], args: Optional[Sequence
     except (UsageError, ConfigError) as exc:
         print_error(program, exc)
         code = EXIT_USAGE
-    except NodeFailure as exc:
-        print_error(program, exc)
-        code = EXIT_FAILURE
     except Exception as exc:  # noqa: BLE001 - one line, not a traceback
-        print_error(program, f"{'cannot start' if node is None else 'failed'}: {type(exc).__name__}: {exc}")
-        code = EXIT_FAILURE
+        if node is not None and not node.context.ok():
+            # Ctrl-C or SIGTERM: rclpy's handler shuts the context down at once, so a publish
+            # or take in flight fails (RCLError "context is invalid") before KeyboardInterrupt
+            # arrives. That is the stop the user asked for, not a failure of the job.
+            code = EXIT_OK
+        elif isinstance(exc, NodeFailure):
+            print_error(program, exc)
+            code = EXIT_FAILURE
+        else:
+            print_error(program, f"{'cannot start' if node is None else 'failed'}: {type(exc).__name__}: {exc}")
+            code = EXIT_FAILURE
     finally:
         if node is not None and callable(getattr(node, "stop", None)):
             node.stop()

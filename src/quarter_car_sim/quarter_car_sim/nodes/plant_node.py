@@ -157,7 +157,15 @@ class SubscriptionWaiter:
 
     def take(self) -> Any:
         """The next message, or None (never blocks)."""
-        info = self._handle.take_message(self._msg_type, self._raw)
+        try:
+            info = self._handle.take_message(self._msg_type, self._raw)
+        except RuntimeError as exc:
+            # Ctrl-C or SIGTERM while pybind11 converts the arguments (a class and a bool, which
+            # cannot fail otherwise) surfaces as this RuntimeError instead of KeyboardInterrupt:
+            # it is the interrupt, and must stop the node like one (exit 0), not fail it.
+            if "Unable to convert call argument" in str(exc):
+                raise KeyboardInterrupt from None
+            raise
         return None if info is None else info[0]
 
 

@@ -72,7 +72,7 @@ class ControllerSetup:
         Limits and fault handling.
     vehicle : VehicleParameters
     controller_file : str
-        The vertex-controller file in use ("" for passive and skyhook).
+        The vertex-controller file in use, as the parameter names it ("" for passive and skyhook).
     notes : list of str
         Choices made (e.g. the anti-windup mode picked by ``auto``), for the log.
     """
@@ -182,7 +182,7 @@ def _build_hinf(v: Mapping[str, Any], setup: ControllerSetup) -> HinfStrategy:
         raise ParameterError("controller_file", f"{path} with anti_windup {v['anti_windup']!r}: {exc}") from None
     setup.notes.append(f"controller inputs: {', '.join(vertex_set.inputs)}")
     setup.notes.append(strategy.anti_windup_note)
-    setup.controller_file = str(path)
+    setup.controller_file = str(v["controller_file"])  # as given: the name the status and reports show
     return strategy
 
 
