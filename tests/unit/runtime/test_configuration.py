@@ -258,11 +258,13 @@ def test_relative_files_are_found_in_the_working_folder_then_the_repository(tmp_
     monkeypatch.chdir(tmp_path)
     monkeypatch.setenv("SUSPENSION_ROOT", str(REPO))
     values = {"strategy": "lti", "controller_file": "config/controllers/lti_comfort.yaml"}
-    assert Path(build_controller(values).controller_file) == (REPO / values["controller_file"]).resolve()
+    setup = build_controller(values)
+    assert setup.controller_path == (REPO / values["controller_file"]).resolve()
+    assert setup.controller_file == values["controller_file"]  # reported as the parameter names it
     local = tmp_path / values["controller_file"]
     local.parent.mkdir(parents=True)
     shutil.copy(REPO / values["controller_file"], local)
-    assert Path(build_controller(values).controller_file) == local.resolve()
+    assert build_controller(values).controller_path == local.resolve()
     monkeypatch.delenv("SUSPENSION_ROOT")
     with pytest.raises(ParameterError, match="parameter 'vehicle_file': file not found"):
         build_controller(values)  # the vehicle is only in the repository

@@ -73,6 +73,8 @@ class ControllerSetup:
     vehicle : VehicleParameters
     controller_file : str
         The vertex-controller file in use, as the parameter names it ("" for passive and skyhook).
+    controller_path : Path or None
+        The file that was loaded (the parameter resolved by the path policy).
     notes : list of str
         Choices made (e.g. the anti-windup mode picked by ``auto``), for the log.
     """
@@ -81,6 +83,7 @@ class ControllerSetup:
     settings: RuntimeSettings
     vehicle: VehicleParameters
     controller_file: str = ""
+    controller_path: Optional[Path] = None
     notes: list[str] = field(default_factory=list)
 
 
@@ -183,6 +186,7 @@ def _build_hinf(v: Mapping[str, Any], setup: ControllerSetup) -> HinfStrategy:
     setup.notes.append(f"controller inputs: {', '.join(vertex_set.inputs)}")
     setup.notes.append(strategy.anti_windup_note)
     setup.controller_file = str(v["controller_file"])  # as given: the name the status and reports show
+    setup.controller_path = path
     return strategy
 
 
