@@ -3,7 +3,8 @@ foreign publishers), KPIs (ISO 2631-1 Wk, travel, road holding, effort), figures
 reports. Plain Python (numpy, scipy, matplotlib Agg), no ROS import.
 
 The names below are imported from their modules when first used, so that importing one
-module (e.g. ``suspension_control.analysis.kpis``) does not import matplotlib or mcap.
+module imports only what that module needs: ``suspension_control.analysis.kpis`` does not
+import matplotlib (figures.py does), while reading a bag (run_data.py) needs mcap.
 """
 from __future__ import annotations
 

@@ -1,0 +1,10 @@
+"""Importing one analysis module imports what it needs, not the whole package's dependencies."""
+import subprocess
+import sys
+
+
+def test_kpis_does_not_import_matplotlib():
+    code = ("import sys, suspension_control.analysis, suspension_control.analysis.kpis; "
+            "print('matplotlib' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "False"
