@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from suspension_core.errors import ConfigError
+from suspension_core.fields import finite_number, refuse_unknown_fields
 
 
 @dataclass(frozen=True)
@@ -51,23 +52,16 @@ class ActuatorLimits:
 
     def validate(self, source: str | Path) -> None:
         """Raise :class:`ConfigError` naming ``source`` and the field if a value is invalid."""
-        checks = (("force_bound_n", lambda v: v > 0.0, "> 0"), ("bandwidth_hz", lambda v: v >= 0.0, ">= 0"),
-                  ("failsafe_damping_n_s_m", lambda v: v >= 0.0, ">= 0"),
-                  ("resume_ramp_time_s", lambda v: v >= 0.0, ">= 0"))
-        for name, ok, rule in checks:
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or not ok(value):
-                raise ConfigError(source, f"actuator.{name}", f"must be a finite number {rule}, got {value!r}")
+        finite_number(self.force_bound_n, source, "actuator.force_bound_n", positive=True)
+        for name in ("bandwidth_hz", "failsafe_damping_n_s_m", "resume_ramp_time_s"):
+            finite_number(getattr(self, name), source, f"actuator.{name}", minimum=0.0)
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any], source: str | Path = "<mapping>") -> "ActuatorLimits":
         """Build from an ``actuator:`` mapping; unknown or invalid fields raise :class:`ConfigError`."""
         if not isinstance(data, Mapping):
             raise ConfigError(source, "actuator", f"expected a mapping, got {type(data).__name__}")
-        known = set(cls.__dataclass_fields__)
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ConfigError(source, f"actuator.{unknown[0]}", f"unknown field (known: {', '.join(sorted(known))})")
+        refuse_unknown_fields(data, set(cls.__dataclass_fields__), source, "actuator")
         try:
             return cls(**dict(data))
         except ConfigError as exc:

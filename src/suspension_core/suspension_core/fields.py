@@ -14,6 +14,14 @@ from suspension_core.errors import ConfigError
 REQUIRED = object()
 
 
+def refuse_unknown_fields(data: Mapping[str, Any], known: "set[str] | frozenset[str] | tuple[str, ...]",
+                          source: str | Path, prefix: str) -> None:
+    """:class:`ConfigError` naming the first field of ``data`` that is not in ``known`` (a typo)."""
+    unknown = sorted(set(data) - set(known), key=str)  # keys may be numbers too
+    if unknown:
+        raise ConfigError(source, f"{prefix}.{unknown[0]}", f"unknown field (known: {', '.join(sorted(known))})")
+
+
 def finite_number(value: Any, source: str | Path, field: str, *, minimum: float | None = None,
                   positive: bool = False, maximum: float | None = None) -> float:
     """``value`` as a float, or :class:`ConfigError` naming ``source`` and ``field``.
@@ -83,7 +91,5 @@ class MappingFields:
         return value
 
     def finish(self) -> None:
-        unknown = sorted(set(self.data) - self.used, key=str)  # keys may be numbers too
-        if unknown:
-            raise ConfigError(self.source, f"{self.prefix}.{unknown[0]}",
-                              f"unknown field (known: {', '.join(sorted(self.used))})")
+        """Refuse the fields of the mapping that no getter asked for."""
+        refuse_unknown_fields(self.data, self.used, self.source, self.prefix)

@@ -13,13 +13,13 @@ c_sky, alpha = 1 the ideal skyhook damper. The tuning (``criterion --skyhook``) 
 """
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import yaml
 
 from suspension_core.cli import write_text_atomically
 from suspension_core.errors import ConfigError
+from suspension_core.fields import finite_number
 from suspension_core.yaml_io import load_yaml_file
 
 
@@ -59,10 +59,7 @@ def load_skyhook_parameters(path: str | Path) -> tuple[float, float]:
     data = load_yaml_file(path)
     if not isinstance(data, dict) or not isinstance(data.get("skyhook"), dict):
         raise ConfigError(path, "skyhook", "missing top-level 'skyhook:' mapping")
-    values = []
-    for key, low, high in (("alpha", 0.0, 1.0), ("c_sky_n_s_per_m", 0.0, math.inf)):
-        value = data["skyhook"].get(key)
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not low <= value <= high:
-            raise ConfigError(path, f"skyhook.{key}", f"expected a number in [{low}, {high}], got {value!r}")
-        values.append(float(value))
-    return values[0], values[1]
+    block = data["skyhook"]
+    alpha = finite_number(block.get("alpha"), path, "skyhook.alpha", minimum=0.0, maximum=1.0)
+    c_sky_n_s_per_m = finite_number(block.get("c_sky_n_s_per_m"), path, "skyhook.c_sky_n_s_per_m", minimum=0.0)
+    return alpha, c_sky_n_s_per_m

@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from suspension_core.errors import ConfigError
-from suspension_core.fields import finite_number
+from suspension_core.fields import finite_number, refuse_unknown_fields
 from suspension_core.vehicle import VehicleParameters
 from suspension_core.yaml_io import load_yaml_file
 
@@ -169,9 +169,7 @@ class SuspensionTables:
         if not isinstance(data, Mapping):
             raise ConfigError(source, _TOP_KEY, f"expected a mapping, got {type(data).__name__}")
         known = {"name", "travel_min_m", "travel_max_m", "spring", "damper", "referred_to"}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ConfigError(source, f"{_TOP_KEY}.{unknown[0]}", f"unknown field (known: {', '.join(sorted(known))})")
+        refuse_unknown_fields(data, known, source, _TOP_KEY)
         referred = data.get("referred_to", "wheel")
         if referred != "wheel":
             raise ConfigError(source, f"{_TOP_KEY}.referred_to", f"only 'wheel' is supported, got {referred!r}")
@@ -232,9 +230,7 @@ def _read_curve(data: Mapping[str, Any], key: str, x_name: str,
     block = data.get(key)
     if not isinstance(block, Mapping):
         raise ConfigError(source, f"{_TOP_KEY}.{key}", f"expected a mapping with '{x_name}' and 'force_n'")
-    unknown = sorted(set(block) - {x_name, "force_n"})
-    if unknown:
-        raise ConfigError(source, f"{_TOP_KEY}.{key}.{unknown[0]}", f"unknown field (known: {x_name}, force_n)")
+    refuse_unknown_fields(block, (x_name, "force_n"), source, f"{_TOP_KEY}.{key}")
     arrays = []
     for name in (x_name, "force_n"):
         field = f"{_TOP_KEY}.{key}.{name}"

@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from suspension_core.errors import ConfigError
-from suspension_core.fields import finite_number
+from suspension_core.fields import finite_number, refuse_unknown_fields
 from suspension_core.yaml_io import load_yaml_file
 
 
@@ -51,10 +51,8 @@ class VehicleParameters:
         """Validate and build from a mapping (the ``vehicle:`` block of a YAML file)."""
         if not isinstance(data, Mapping):
             raise ConfigError(source, "vehicle", f"expected a mapping, got {type(data).__name__}")
-        known = {f for f in cls.__dataclass_fields__}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ConfigError(source, f"vehicle.{unknown[0]}", f"unknown field (known: {', '.join(sorted(known))})")
+        known = set(cls.__dataclass_fields__)
+        refuse_unknown_fields(data, known, source, "vehicle")
         values: dict[str, Any] = {}
         for name in known:
             if name not in data:
