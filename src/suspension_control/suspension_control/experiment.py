@@ -17,7 +17,7 @@ import subprocess
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Callable, Mapping
 
 
 class RunError(RuntimeError):
@@ -221,10 +221,3 @@ def run_closed_loop(spec: RunSpec, env: Mapping[str, str] | None = None,
     finally:
         for proc in reversed(procs):
             proc.stop(signal.SIGINT)
-
-
-def check_bag_paths(paths: Sequence[Path]) -> None:
-    """Raise RunError if a bag is missing or empty."""
-    for path in paths:
-        if not path.exists() or path.stat().st_size == 0:
-            raise RunError(f"bag {path} is missing or empty")

@@ -44,7 +44,7 @@ import math
 from dataclasses import dataclass
 from typing import Optional
 
-from suspension_control.runtime.strategies import PassiveStrategy
+from suspension_control.runtime.strategies import PassiveStrategy, Strategy
 
 FAULT_INVALID_MEASUREMENT = 1
 FAULT_STALE_MEASUREMENT = 2
@@ -131,7 +131,7 @@ class ControllerRuntime:
 
     Parameters
     ----------
-    strategy : object
+    strategy : Strategy
         The strategy in use (see :mod:`.strategies`).
     settings : RuntimeSettings
         Limits and fault handling (validated here).
@@ -155,14 +155,14 @@ class ControllerRuntime:
     The runtime starts in fail-safe (see the module docstring).
     """
 
-    def __init__(self, strategy: object, settings: RuntimeSettings) -> None:
+    def __init__(self, strategy: Strategy, settings: RuntimeSettings) -> None:
         settings.validate()
         self.strategy = strategy
         self._apply_settings(settings)
-        self._from: Optional[object] = None  # law being faded out
+        self._from: Optional[Strategy] = None  # law being faded out
         self._from_limit = settings.force_limit_n
         self._weight = 1.0
-        self._pending: Optional[object] = None
+        self._pending: Optional[tuple[Strategy, Optional[RuntimeSettings]]] = None
         # Start as after a fault: fail-safe until recovery_samples good samples, then the transfer.
         self._good_samples = 0
         self._diverged = False
@@ -184,7 +184,7 @@ class ControllerRuntime:
         """True while a transfer is requested or under way (a new one is then refused)."""
         return self._pending is not None or self._from is not None
 
-    def request_transfer(self, strategy: object, settings: Optional[RuntimeSettings] = None) -> None:
+    def request_transfer(self, strategy: Strategy, settings: Optional[RuntimeSettings] = None) -> None:
         """Hand over to ``strategy`` (and ``settings``) at the next step, bumplessly.
 
         Safe to call from another thread than the one calling :meth:`step`: the new
