@@ -20,7 +20,7 @@ preceded by a letter, a digit, ``.``, ``/`` or ``-``; a trailing ``::test_name``
    ``src/*/*/<token>``;
 3. a Markdown link target in a Markdown file (``[text](design.md)``): resolved from the
    folder of that file (anchors dropped; web links are not paths);
-4. a bare Markdown name (``method.md``, ``runtime-facts.md``) anywhere but a link: never
+4. a bare Markdown name (``method.md``, ``design.md``) anywhere but a link: never
    resolved, it must be written with its folder (``docs/method.md``); exempt are the files
    of the repository root (``README.md``), the names of files the tools write
    (:data:`OUTPUT_NAMES`) and, in code, a string literal that is the name alone (a path
@@ -226,7 +226,7 @@ def test_paths_cited_in_configuration_comments_resolve() -> None:
     ("config/nodes/{plant,controller,recording}/", [(1, "config/nodes/{plant,controller,recording}/", "path")]),
     ("method.md Section 4", [(1, "method.md", "bare")]),
     ("out/demo/report/report.md and report.md", []),
-    ("/tmp/k.yaml, ros2_ws/install/setup.bash, https://example.org/x.md", []),
+    ("/tmp/k.yaml, ros2_ws/install/setup.bash, https://example.org/README.md", []),
     ("suspension_msgs/msg/ForceCommand, suspension_control/vertex_controllers", []),
     ("README.md; DOC = ROOT / 'docs' / 'architecture.md'", []),
     ("runtime/scheduling.py and quarter_car_sim/plant.py", [(1, "runtime/scheduling.py", "path"),
@@ -237,12 +237,12 @@ def test_what_counts_as_a_cited_path(text, expected) -> None:
 
 
 def test_markdown_links_are_resolved_from_the_file_and_their_text_is_not_a_bare_name() -> None:
-    assert cited_paths("[design.md](design.md), [README](../README.md#x), [web](https://x.org/a.md)",
+    assert cited_paths("[design.md](design.md), [README](../README.md#x), [web](https://x.org/README.md)",
                        markdown=True) == [(1, "design.md", "link"), (1, "../README.md", "link")]
 
 
 @pytest.mark.parametrize("token, resolves", [
-    ("docs/method.md", True), ("docs/absent.md", False), ("config/controllers/*.yaml", True),
+    ("docs/method.md", True), ("docs/absent.yaml", False), ("config/controllers/*.yaml", True),
     ("config/scenarios/none.yaml", None),
     ("config/design/<name>.yaml", True), ("config/nodes/{plant,controller}/", True),
     ("config/nodes/{plant,absent}/", False), ("config/.../lpv.yaml", True),
