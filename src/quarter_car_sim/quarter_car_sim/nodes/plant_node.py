@@ -50,7 +50,11 @@ PROGRAM = "plant_node"
 CLOCK_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=1)
 SERVICE_PERIOD_STEPS = 50   # serve parameter services every 50 steps (cheap, yet responsive)
 GRAPH_CHECK_PERIOD_STEPS = 20   # look for foreign publishers every 20 steps (two graph queries, ~4 us each)
-FOREIGN_LINGER_S = 2.0          # a plant that met another graph stays visible this long, so that it notices too
+# A plant that met another graph stays visible this long (at most: it leaves as soon as the
+# other has gone), so that the other notices too. Longer than Fast DDS's participant
+# announcement period (3 s): a process that missed the first discovery replies under load
+# learns of this one at the next announcement.
+FOREIGN_LINGER_S = 5.0
 STARTUP_SETTLE_S = 0.3      # let discovery finish both ways once the graph is matched
 
 #: The plant node's parameters: declared, checked (at start and at run time) and documented from here.
