@@ -65,6 +65,27 @@ def start_process(tmp_path: Path) -> Iterator[Callable[..., ManagedProcess]]:
         proc.stop()
 
 
+def _lowpass_controller(gain_n_m: float, corner_hz: float, direct_n_m: float, order: int):
+    """u_hinf = -(direct + gain / (s / w + 1)^order) z_def: a chain of first-order low passes."""
+    import numpy as np
+
+    from suspension_core.state_space import StateSpace
+
+    w = 2.0 * np.pi * corner_hz
+    a = -w * np.eye(order) + w * np.eye(order, k=-1)
+    b = np.zeros((order, 1))
+    b[0, 0] = w
+    c = np.zeros((1, order))
+    c[0, -1] = -gain_n_m
+    return StateSpace(a, b, c, np.array([[-direct_n_m]]))
+
+
+@pytest.fixture(scope="session")
+def lowpass_controller() -> Callable[..., object]:
+    """``f(gain_n_m, corner_hz, direct_n_m, order)``: a known stable controller of any order (see above)."""
+    return _lowpass_controller
+
+
 def _with_acceleration_feedback(controller, c_sky_n_s_per_m: float, time_constant_s: float = 1.0):
     """A two-input controller ``[z_def, z_s''] -> u_hinf``: ``controller`` (input z_def) minus ``c_sky v``.
 

@@ -9,7 +9,6 @@ node, or the test's in-process stand-in where the test must publish what no plan
 """
 from __future__ import annotations
 
-import math
 import os
 import signal
 import threading
@@ -203,28 +202,17 @@ def test_runtime_controller_file_bomb_dev_zero_and_fifo_are_refused_while_answer
     assert proc.running() and "Traceback" not in proc.output()
 
 
-def write_large_lpv_file(path: Path, write_controller_file, order: int = 60) -> Path:
+def write_large_lpv_file(path: Path, write_controller_file, lowpass_controller, order: int = 60) -> Path:
     """A valid LPV file of ``order`` states (a chain of 200 Hz low passes): seconds to load and build, not ms."""
-    from suspension_core.state_space import StateSpace
-
-    w = 2 * math.pi * 200.0
-
-    def chain(gain_n_m: float, direct_n_m: float) -> StateSpace:
-        a = -w * np.eye(order) + w * np.eye(order, k=-1)
-        b = np.zeros((order, 1))
-        b[0, 0] = w
-        c = np.zeros((1, order))
-        c[0, -1] = -gain_n_m
-        return StateSpace(a, b, c, np.array([[-direct_n_m]]))
-
-    return write_controller_file(path, [chain(5000.0, 500.0), chain(1250.0, 1000.0)])
+    return write_controller_file(path, [lowpass_controller(5000.0, 200.0, 500.0, order),
+                                        lowpass_controller(1250.0, 200.0, 1000.0, order)])
 
 
 def test_a_runtime_load_never_holds_up_the_lockstep_answers(start_process, stand_in, tmp_path: Path,
-                                                           write_controller_file) -> None:
+                                                           write_controller_file, lowpass_controller) -> None:
     """A large controller file takes a while to load and build: the answers go on meanwhile."""
     lpv_file = write_test_lpv_file(tmp_path / "lpv.yaml")
-    large = write_large_lpv_file(tmp_path / "large.yaml", write_controller_file)
+    large = write_large_lpv_file(tmp_path / "large.yaml", write_controller_file, lowpass_controller)
     start_controller(start_process, "mode:=lockstep", f"controller_file:={lpv_file}", *TEST_SCHEDULE,
                      "load_timeout_s:=60.0")  # however loaded the machine
     stand_in.wait_for_controller()

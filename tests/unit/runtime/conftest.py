@@ -5,25 +5,13 @@ import functools
 from pathlib import Path
 from typing import Callable, Sequence
 
-import numpy as np
 import pytest
 
 from suspension_core.controller_file import VertexControllerSet
-from suspension_core.state_space import StateSpace
 
 
-def lowpass_controller(gain_n_m: float, corner_hz: float, direct_n_m: float, order: int) -> StateSpace:
-    """u_hinf = -(direct + gain / (s / w + 1)^order) z_def: a chain of first-order low passes."""
-    w = 2.0 * np.pi * corner_hz
-    a = -w * np.eye(order) + w * np.eye(order, k=-1)
-    b = np.zeros((order, 1))
-    b[0, 0] = w
-    c = np.zeros((1, order))
-    c[0, -1] = -gain_n_m
-    return StateSpace(a, b, c, np.array([[-direct_n_m]]))
-
-
-def make_vertex_set(gains_n_m: Sequence[float], *, build: Callable, augment: Callable, direct_n_m: float = 500.0,
+def make_vertex_set(gains_n_m: Sequence[float], *, build: Callable, augment: Callable, lowpass: Callable,
+                    direct_n_m: float = 500.0,
                     order: int = 6, bounds: Sequence[float] = (0.1, 0.9), corner_hz: float = 5.0,
                     sample_time_s: float = 1e-3, c0_n_s_per_m: float = 1500.0,
                     sky_n_s_per_m: Sequence[float] = ()) -> VertexControllerSet:
@@ -32,9 +20,9 @@ def make_vertex_set(gains_n_m: Sequence[float], *, build: Callable, augment: Cal
     With ``sky_n_s_per_m`` (one per vertex) the vertices take the inputs
     ``[deflection_m, sprung_accel_m_s2]``: ``augment(controller, c_sky)`` adds the
     leaky-integrated acceleration (the ``acceleration_feedback`` fixture). ``build`` is the
-    ``controller_set_factory`` fixture.
+    ``controller_set_factory`` fixture, ``lowpass`` the ``lowpass_controller`` one.
     """
-    controllers = [lowpass_controller(gain, corner_hz, direct_n_m * (1 + index), order)
+    controllers = [lowpass(gain, corner_hz, direct_n_m * (1 + index), order)
                    for index, gain in enumerate(gains_n_m)]
     inputs = ("deflection_m",)
     if sky_n_s_per_m:
@@ -44,8 +32,10 @@ def make_vertex_set(gains_n_m: Sequence[float], *, build: Callable, augment: Cal
 
 
 @pytest.fixture
-def vertex_set_factory(acceleration_feedback, controller_set_factory) -> Callable[..., VertexControllerSet]:
-    return functools.partial(make_vertex_set, build=controller_set_factory, augment=acceleration_feedback)
+def vertex_set_factory(acceleration_feedback, controller_set_factory,
+                       lowpass_controller) -> Callable[..., VertexControllerSet]:
+    return functools.partial(make_vertex_set, build=controller_set_factory, augment=acceleration_feedback,
+                             lowpass=lowpass_controller)
 
 
 @pytest.fixture
