@@ -10,6 +10,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ForceCommand.msg"
   "msg/ControllerStatus.msg"
   "msg/RecorderProgress.msg"
+  "msg/ChassisState.msg"
   DEPENDENCIES std_msgs
 )
 
