@@ -211,9 +211,14 @@ PARAMETERS = ParameterTable("controller_node", (
                   "measurement, answered as it arrives", choices=MODES, runtime=False),
     ParameterSpec("sample_time_s", 1e-3, "Update period [s]; must equal the controller file's sample time",
                   1e-4, 0.1, runtime=False),
-    ParameterSpec("measurement_topic", "/suspension/measurement", "PlantMeasurement topic", runtime=False),
-    ParameterSpec("command_topic", "/suspension/force_command", "ForceCommand topic", runtime=False),
-    ParameterSpec("status_topic", "/suspension/controller_status", "ControllerStatus topic", runtime=False),
+    # Relative names: /suspension/... in the root namespace, /<ns>/suspension/... under -r __ns:=/<ns>
+    # (one controller per corner of the full vehicle, docs/full-vehicle.md).
+    ParameterSpec("measurement_topic", "suspension/measurement", "PlantMeasurement topic (relative: in the node's "
+                  "namespace)", runtime=False),
+    ParameterSpec("command_topic", "suspension/force_command", "ForceCommand topic (relative: in the node's namespace)",
+                  runtime=False),
+    ParameterSpec("status_topic", "suspension/controller_status", "ControllerStatus topic (relative: in the node's "
+                  "namespace)", runtime=False),
     ParameterSpec("status_rate_hz", 10.0, "ControllerStatus rate [Hz] (of sim time in lockstep, of loop updates in "
                   "real time)", 0.1, 100.0,
                   runtime=False),
