@@ -31,15 +31,18 @@ counted (``unexpected_commands``; in real time also one older than the watchdog,
 than the last accepted one: ``late_commands``); the actuator rate-limits the force that
 returns after a fail-safe (:class:`quarter_car_sim.actuator.Actuator`).
 
-A vehicle with several corners and one controller per corner would keep one
-:class:`CommandSlot` per controller and call a step answered when every slot holds the
-answer (:meth:`Pacer.answered`); the protocol around it stays. Plain Python, no ROS.
+What is stepped has one input per controller: the quarter car's :class:`Corner` one, the
+full vehicle's :class:`VehicleCorners` four (one controller per corner). The pacer keeps one
+:class:`CommandSlot` per input and calls a step answered when every slot holds the answer
+(:meth:`Pacer.answered`); a lockstep timeout gives the fail-safe force to the inputs left
+unanswered only, and in real time each input has its own watchdog. A command names its
+input by a ``slot`` attribute (0 when it has none). Plain Python, no ROS.
 """
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Any, Optional, Protocol
+from typing import Any, Optional, Protocol, Sequence
 
 from quarter_car_sim.actuator import Actuator
 from quarter_car_sim.plant import PlantBackend, PlantState
@@ -117,7 +120,7 @@ class Sample:
 
 
 class Corner:
-    """One simulated corner: the actuator in front of the backend.
+    """One simulated corner: the actuator in front of the backend (one input, :attr:`input_names` ``("",)``).
 
     Parameters
     ----------
@@ -132,16 +135,72 @@ class Corner:
         self.actuator = actuator
         self._state: Optional[PlantState] = None
 
+    #: One input, named "" (the log lines of a one-input plant name none).
+    input_names: tuple[str, ...] = ("",)
+
     def reset(self) -> Sample:
         """Static equilibrium at t = 0."""
         self._state = self.backend.reset()
         return Sample(self._state, 0.0)
 
-    def advance(self, command_n: Optional[float], lockstep_timeout: bool = False) -> Sample:
-        """One step under ``command_n`` (None: the fail-safe force), through the actuator."""
-        out = self.actuator.apply(command_n, self._state.deflection_rate_m_s)
+    def advance(self, commands_n: Sequence[Optional[float]], lockstep_timeouts: Sequence[bool] = (False,)) -> Sample:
+        """One step under ``commands_n[0]`` (None: the fail-safe force), through the actuator."""
+        out = self.actuator.apply(commands_n[0], self._state.deflection_rate_m_s)
         self._state = self.backend.step(out.applied_force_n)
-        return Sample(self._state, out.applied_force_n, out.failsafe, out.rejected, out.saturated, lockstep_timeout)
+        return Sample(self._state, out.applied_force_n, out.failsafe, out.rejected, out.saturated, lockstep_timeouts[0])
+
+
+@dataclass(frozen=True)
+class VehicleSample:
+    """One sample of the full vehicle: its state and, per corner, what :class:`Sample` holds for one.
+
+    Attributes
+    ----------
+    state : FullVehicleState
+        The chassis and the four corners (:class:`quarter_car_sim.models.full_vehicle_backend.FullVehicleState`).
+    corners : tuple of Sample
+        Per corner (CORNERS order), the corner's state and its actuator's flags.
+    """
+
+    state: Any
+    corners: tuple[Sample, ...]
+
+
+class VehicleCorners:
+    """The full vehicle: one actuator in front of each corner of a full-vehicle backend.
+
+    Parameters
+    ----------
+    backend
+        A full-vehicle backend (``reset()`` and ``step(forces_n)`` of four forces, giving a
+        state whose ``corners`` are the four :class:`~quarter_car_sim.plant.PlantState`).
+    actuators : sequence of Actuator
+        One per corner, in the backend's corner order.
+    input_names : sequence of str
+        The corners' names (log lines name the corner whose commands stop or return).
+    """
+
+    def __init__(self, backend: Any, actuators: Sequence[Actuator], input_names: Sequence[str]) -> None:
+        if len(actuators) != len(input_names):
+            raise ValueError(f"{len(actuators)} actuators for {len(input_names)} corners")
+        self.backend = backend
+        self.actuators = tuple(actuators)
+        self.input_names = tuple(input_names)
+        self._state: Any = None
+
+    def reset(self) -> VehicleSample:
+        """Static equilibrium at t = 0."""
+        self._state = self.backend.reset()
+        return VehicleSample(self._state, tuple(Sample(corner, 0.0) for corner in self._state.corners))
+
+    def advance(self, commands_n: Sequence[Optional[float]], lockstep_timeouts: Sequence[bool]) -> VehicleSample:
+        """One step under the four commands (None: that corner's fail-safe force), through the actuators."""
+        outs = [actuator.apply(command, corner.deflection_rate_m_s)
+                for actuator, command, corner in zip(self.actuators, commands_n, self._state.corners)]
+        self._state = self.backend.step([out.applied_force_n for out in outs])
+        return VehicleSample(self._state, tuple(
+            Sample(corner, out.applied_force_n, out.failsafe, out.rejected, out.saturated, timeout)
+            for corner, out, timeout in zip(self._state.corners, outs, lockstep_timeouts)))
 
 
 class Clock(Protocol):
@@ -170,13 +229,14 @@ class Ports(Protocol):
     """What the protocol does outside itself (the node implements it over ROS).
 
     A command is any object with ``measurement_sequence`` (int) and ``force_n`` (float)
-    (a ``suspension_msgs/ForceCommand``); a progress message any object with ``topics``,
+    (a ``suspension_msgs/ForceCommand``), and ``slot`` (int) naming its input when the plant
+    has several (the full vehicle's corner index); a progress message any object with ``topics``,
     ``messages_written``, ``publishers_matched``, ``bag_path``, ``write_errors`` and
     ``stopped`` (a ``suspension_msgs/RecorderProgress``).
     """
 
-    def publish(self, sequence: int, sample: Sample) -> None:
-        """Publish measurement ``sequence`` (and the clock at its time)."""
+    def publish(self, sequence: int, sample: Any) -> None:
+        """Publish measurement ``sequence`` (a :class:`Sample`, or a :class:`VehicleSample`) and the clock."""
         ...
 
     def wait_for_command(self, timeout_ns: int) -> bool:
@@ -210,11 +270,12 @@ class Ports(Protocol):
 
 @dataclass
 class CommandSlot:
-    """The latest accepted command of one controller: its sequence, force and arrival time."""
+    """The latest accepted command of one controller: its sequence, force and arrival time; and how many."""
 
     sequence: int = -1
     force_n: float = 0.0
     received_ns: int = 0
+    accepted: int = 0
 
 
 class RecorderTracker:
@@ -222,16 +283,33 @@ class RecorderTracker:
 
     Parameters
     ----------
-    measurement_topic, command_topic : str
-        The topics the recorder must record for the plant to wait for it.
+    measurement_topics : str or sequence of str
+        The topics the plant publishes once per sample (the full vehicle's: the four corners'
+        measurements and the chassis state).
+    command_topics : str or sequence of str
+        The command topic of each input, in slot order.
+
+    The recorder must record all of them for the plant to wait for it.
     """
 
-    def __init__(self, measurement_topic: str, command_topic: str) -> None:
-        self.topics = (measurement_topic, command_topic)
-        self.measurements = -1   # -1: not heard yet
-        self.commands = -1
-        self.matched = False     # its subscriptions have matched our publisher and the controller's
+    def __init__(self, measurement_topics: str | Sequence[str], command_topics: str | Sequence[str]) -> None:
+        self.measurement_topics = (measurement_topics,) if isinstance(measurement_topics, str) else tuple(
+            measurement_topics)
+        self.command_topics = (command_topics,) if isinstance(command_topics, str) else tuple(command_topics)
+        self.topics = self.measurement_topics + self.command_topics
+        self.written = dict.fromkeys(self.topics, -1)   # -1: not heard yet
+        self.matched = False     # its subscriptions have matched our publishers and the controllers'
         self.problem = ""
+
+    @property
+    def measurements(self) -> int:
+        """Measurements written (the fewest of the measurement topics); -1 before the first progress."""
+        return min(self.written[topic] for topic in self.measurement_topics)
+
+    @property
+    def commands(self) -> int:
+        """Commands written (the fewest of the command topics); -1 before the first progress."""
+        return min(self.written[topic] for topic in self.command_topics)
 
     @property
     def seen(self) -> bool:
@@ -243,19 +321,22 @@ class RecorderTracker:
         written = dict(zip(progress.topics, progress.messages_written))
         matched = dict(zip(progress.topics, progress.publishers_matched))
         self.matched = all(matched.get(topic, 0) >= 1 for topic in self.topics)
-        for attribute, topic in zip(("measurements", "commands"), self.topics):
+        for topic in self.topics:
             if topic not in written:
                 self.problem = (f"the recorder ({progress.bag_path}) does not record {topic}: "
                                 "recorder_window_steps needs the measurement and command topics")
                 return
-            setattr(self, attribute, max(getattr(self, attribute), int(written[topic])))
+            self.written[topic] = max(self.written[topic], int(written[topic]))
         if progress.write_errors or progress.stopped:
             self.problem = (f"the recorder stopped writing {progress.bag_path}" if progress.stopped else
                             f"the recorder failed to write {progress.write_errors} messages to {progress.bag_path}")
 
-    def lag(self, counters: Counters) -> int:
-        """Messages sent (measurements, accepted commands) and not yet written."""
-        return max(counters.measurements - self.measurements, counters.accepted_commands - self.commands)
+    def lag(self, counters: Counters, commands: Sequence[CommandSlot]) -> int:
+        """Messages sent (measurements; each input's accepted commands) and not yet written."""
+        lag = counters.measurements - self.measurements
+        for slot, topic in zip(commands, self.command_topics):
+            lag = max(lag, slot.accepted - self.written[topic])
+        return lag
 
 
 class Pacer:
@@ -265,8 +346,8 @@ class Pacer:
     ----------
     settings : PacingSettings
         Timeouts, pacing, the last sequence.
-    corner : Corner
-        What is stepped.
+    corner : Corner or VehicleCorners
+        What is stepped: one input per controller (its ``input_names``).
     ports : Ports
         Measurements out, commands and recorder progress in.
     clock : Clock
@@ -280,8 +361,8 @@ class Pacer:
         The run's statistics.
     published_sequence : int
         The newest measurement published (-1 before the first): the one whose answer is awaited.
-    command : CommandSlot
-        The latest accepted command.
+    commands : list of CommandSlot
+        Per input, the latest accepted command.
     """
 
     def __init__(self, settings: PacingSettings, corner: Corner, ports: Ports, clock: Clock,
@@ -297,7 +378,14 @@ class Pacer:
         self.recorder = recorder
         self.counters = Counters()
         self.published_sequence = -1
-        self.command = CommandSlot()
+        self.commands = [CommandSlot() for _ in corner.input_names]
+        if recorder is not None and len(recorder.command_topics) != len(self.commands):
+            raise ValueError(f"{len(recorder.command_topics)} command topics for {len(self.commands)} inputs")
+
+    @property
+    def command(self) -> CommandSlot:
+        """The latest accepted command of the first input (the quarter car's only one)."""
+        return self.commands[0]
 
     # -- commands --------------------------------------------------------------------------
 
@@ -305,7 +393,11 @@ class Pacer:
         """Take one received command: accept it as the answer, or count it as late or unexpected."""
         sequence = command.measurement_sequence
         published = self.published_sequence
-        slot = self.command
+        index = getattr(command, "slot", 0)
+        if not 0 <= index < len(self.commands):
+            self.counters.unexpected_commands += 1
+            return
+        slot = self.commands[index]
         if self.settings.pacing == LOCKSTEP:
             accepted, late = sequence == published, sequence < published
         else:
@@ -321,13 +413,24 @@ class Pacer:
                 self.counters.unexpected_commands += 1
             return
         self.counters.accepted_commands += 1
+        slot.accepted += 1
         slot.sequence = sequence
         slot.force_n = command.force_n
         slot.received_ns = self.clock.now_ns()
 
     def answered(self, sequence: int) -> bool:
-        """The answer to measurement ``sequence`` has been accepted."""
-        return self.command.sequence == sequence
+        """The answers of every input to measurement ``sequence`` have been accepted."""
+        for slot in self.commands:
+            if slot.sequence != sequence:
+                return False
+        return True
+
+    def _silent_inputs(self, sequence: int) -> str:
+        """With several inputs: which did not answer ``sequence`` (for the log); "" with one."""
+        if len(self.commands) == 1:
+            return ""
+        silent = [name for name, slot in zip(self.corner.input_names, self.commands) if slot.sequence != sequence]
+        return f" from {', '.join(silent)}"
 
     def _take_commands(self, until_ns: int) -> bool:
         """Wait for commands until ``until_ns``, taking each; False on shutdown.
@@ -392,23 +495,25 @@ class Pacer:
 
     def _hold_for_recorder(self, window: int) -> None:
         """Lockstep: wait while the recorder is more than ``window`` behind; PacingFailure if it stays so."""
-        recorder, counters = self.recorder, self.counters
-        if recorder.lag(counters) <= window:
+        recorder, counters, commands = self.recorder, self.counters, self.commands
+        if recorder.lag(counters, commands) <= window:
             return
         self.take_progress(None)
-        if recorder.lag(counters) > window:
+        if recorder.lag(counters, commands) > window:
             counters.recorder_waits += 1
             start_ns = self.clock.now_ns()
             deadline = start_ns + self.settings.recorder_timeout_ns
             told = False
-            while recorder.lag(counters) > window and not recorder.problem:
+            while recorder.lag(counters, commands) > window and not recorder.problem:
                 now_ns = self.clock.now_ns()
                 if not told and now_ns - start_ns > RECORDER_HOLD_WARNING_NS:
-                    self.ports.log("warning", f"waiting for the recorder: {recorder.lag(counters)} messages behind "
+                    self.ports.log("warning", f"waiting for the recorder: {recorder.lag(counters, commands)} "
+                                              "messages behind "
                                               f"at step {self.published_sequence}")
                     told = True
                 if now_ns >= deadline:
-                    raise PacingFailure(f"the recorder is {recorder.lag(counters)} messages behind and has not "
+                    raise PacingFailure(f"the recorder is {recorder.lag(counters, commands)} messages behind and "
+                                        "has not "
                                         f"caught up within recorder_timeout_s = "
                                         f"{self.settings.recorder_timeout_ns / 1e9:g} s")
                 self.take_progress(min(deadline, start_ns + RECORDER_HOLD_WARNING_NS) if not told else deadline)
@@ -419,13 +524,13 @@ class Pacer:
 
     # -- stepping ----------------------------------------------------------------------------
 
-    def _publish(self, sequence: int, sample: Sample) -> None:
+    def _publish(self, sequence: int, sample: Any) -> None:
         self.ports.publish(sequence, sample)
         self.published_sequence = sequence
         self.counters.measurements += 1
 
-    def _advance(self, command_n: Optional[float], lockstep_timeout: bool = False) -> Sample:
-        sample = self.corner.advance(command_n, lockstep_timeout)
+    def _advance(self, commands_n: Sequence[Optional[float]], lockstep_timeouts: Sequence[bool]) -> Any:
+        sample = self.corner.advance(commands_n, lockstep_timeouts)
         self.counters.steps += 1
         return sample
 
@@ -438,6 +543,7 @@ class Pacer:
         s, c, clock, log = self.settings, self.counters, self.clock, self.ports.log
         self._publish(0, self.corner.reset())
         lost = False          # the controller was lost and the run goes on in fail-safe
+        no_timeouts = [False] * len(self.commands)
         silent_since_ns = None
         silent_since_step = 0
         for k in range(s.last_sequence + 1):
@@ -466,7 +572,8 @@ class Pacer:
                     if silent_ns >= s.controller_loss_timeout_ns:
                         c.controller_losses += 1
                         message = (f"controller lost: no answer for {silent_ns / 1e9:.2f} s, since step "
-                                   f"{silent_since_step} (t = {silent_since_step * s.dt_s:.3f} s)")
+                                   f"{silent_since_step} (t = {silent_since_step * s.dt_s:.3f} s)"
+                                   + self._silent_inputs(k))
                         if s.stop_on_controller_loss:
                             raise PacingFailure(message + "; on_controller_loss = stop: the run ends")
                         log("error", message + "; on_controller_loss = failsafe: going on with the "
@@ -474,7 +581,12 @@ class Pacer:
                         lost = True
             if k == s.last_sequence:
                 break  # the last answer is waited for (so it is recorded) but not applied
-            sample = self._advance(self.command.force_n if answered else None, lockstep_timeout=not answered)
+            if answered:
+                sample = self._advance([slot.force_n for slot in self.commands], no_timeouts)
+            else:  # the inputs that answered get their command, the others the fail-safe force
+                has = [slot.sequence == k for slot in self.commands]
+                sample = self._advance([slot.force_n if ok else None for slot, ok in zip(self.commands, has)],
+                                       [not ok for ok in has])
             if s.recorder_window_steps:
                 self._hold_for_recorder(s.recorder_window_steps)
                 if not self.ports.ok():  # shut down while held: nothing more goes out
@@ -489,10 +601,11 @@ class Pacer:
     def run_realtime(self) -> bool:
         """Run to the end paced to the monotonic clock; False if interrupted."""
         s, c, clock, ports = self.settings, self.counters, self.clock, self.ports
-        slot = self.command
+        slots, names = self.commands, self.corner.input_names
         self._publish(0, self.corner.reset())
         start_ns = clock.now_ns()  # after the first publication, which is slow (first send)
-        fresh_before = True
+        fresh_before = [True] * len(slots)
+        no_timeouts = [False] * len(slots)
         for k in range(1, s.last_sequence + 1):
             deadline = start_ns + k * s.dt_ns
             # Sleep to the deadline, then take what came: one wake-up per step (cheaper and
@@ -506,18 +619,27 @@ class Pacer:
             now = clock.now_ns()
             if now - deadline > s.late_tolerance_ns:
                 c.late_steps += 1
-            fresh = slot.sequence >= 0 and now - slot.received_ns <= s.watchdog_timeout_ns
-            if fresh != fresh_before:
-                if fresh:
-                    ports.log("info", f"commands arriving at t = {k * s.dt_s:.3f} s: strategy force applied")
-                elif slot.sequence >= 0:
-                    c.watchdog_trips += 1
-                    ports.log("warning", f"no command for {s.watchdog_timeout_ns / 1e9:g} s at t = "
-                                         f"{k * s.dt_s:.3f} s: fail-safe force applied")
-                else:
-                    ports.log("info", "no command yet: fail-safe force applied until the first one")
-                fresh_before = fresh
-            sample = self._advance(slot.force_n if fresh else None)
+            forces = []
+            for i, slot in enumerate(slots):  # each input has its own watchdog
+                fresh = slot.sequence >= 0 and now - slot.received_ns <= s.watchdog_timeout_ns
+                if fresh != fresh_before[i]:
+                    self._log_freshness(names[i], fresh, slot, k)
+                    fresh_before[i] = fresh
+                forces.append(slot.force_n if fresh else None)
+            sample = self._advance(forces, no_timeouts)
             self._publish(k, sample)
             ports.serve(k)
         return True
+
+    def _log_freshness(self, name: str, fresh: bool, slot: CommandSlot, k: int) -> None:
+        """Real time: the commands of input ``name`` started or stopped coming (a watchdog trip)."""
+        s, ports = self.settings, self.ports
+        who = f"{name}: " if name else ""
+        if fresh:
+            ports.log("info", f"{who}commands arriving at t = {k * s.dt_s:.3f} s: strategy force applied")
+        elif slot.sequence >= 0:
+            self.counters.watchdog_trips += 1
+            ports.log("warning", f"{who}no command for {s.watchdog_timeout_ns / 1e9:g} s at t = "
+                                 f"{k * s.dt_s:.3f} s: fail-safe force applied")
+        else:
+            ports.log("info", f"{who}no command yet: fail-safe force applied until the first one")
