@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from suspension_core.errors import ConfigError
-from suspension_core.fields import finite_number, refuse_unknown_fields
+from suspension_core.fields import MappingFields, finite_number, refuse_unknown_fields
 from suspension_core.yaml_io import load_yaml_file
 
 
@@ -74,9 +74,58 @@ class VehicleParameters:
         return params
 
 
+#: The fields of a corner vehicle file's ``vehicle:`` block (:func:`load_vehicle`).
+CORNER_FIELDS: tuple[str, ...] = ("corner_of", "corner")
+
+
 def load_vehicle(path: str | Path) -> VehicleParameters:
-    """Load :class:`VehicleParameters` from the ``vehicle:`` block of a YAML file."""
+    """Load :class:`VehicleParameters` from the ``vehicle:`` block of a YAML file.
+
+    The block either states the quarter car's values, or names a corner of a full vehicle,
+    ``vehicle: {corner_of: renault_scenic_full.yaml, corner: front_left}``: the quarter car
+    is then that corner of the full-vehicle file
+    (:func:`suspension_core.full_vehicle.corner_vehicle`), so a corner's controller and its
+    design read the car from the one full-vehicle file. ``corner_of`` is found by the one
+    path policy (:func:`suspension_core.paths.resolve_path`), this file's folder first.
+
+    Parameters
+    ----------
+    path : str or Path
+        For example ``config/vehicle/renault_scenic.yaml`` or
+        ``config/vehicle/renault_scenic_full_front.yaml``.
+
+    Raises
+    ------
+    ConfigError
+        One line naming the file and the field: an invalid value; for a corner, an unknown
+        corner, other fields beside ``corner_of`` and ``corner``, a full-vehicle file that is
+        missing or invalid (its own file and field named after this file's ``corner_of``).
+    """
     data = load_yaml_file(path)
     if not isinstance(data, Mapping) or "vehicle" not in data:
         raise ConfigError(path, "vehicle", "missing top-level 'vehicle:' block")
-    return VehicleParameters.from_mapping(data["vehicle"], source=path)
+    block = data["vehicle"]
+    if isinstance(block, Mapping) and "corner_of" in block:
+        return _load_corner(block, path)
+    return VehicleParameters.from_mapping(block, source=path)
+
+
+def _load_corner(block: Mapping[str, Any], path: str | Path) -> VehicleParameters:
+    """The quarter car of a corner vehicle file's ``vehicle: {corner_of, corner}`` block."""
+    # Imported here: suspension_core.full_vehicle builds on this module's VehicleParameters.
+    from suspension_core.full_vehicle import CORNERS, corner_vehicle, load_full_vehicle
+    from suspension_core.paths import resolve_path
+
+    for key in block:
+        if key not in CORNER_FIELDS:
+            raise ConfigError(path, f"vehicle.{key}",
+                              "a corner of a full vehicle takes its values from the full-vehicle file "
+                              f"(corner_of): give only {' and '.join(CORNER_FIELDS)}")
+    fields = MappingFields(block, path, "vehicle")
+    corner = fields.choice("corner", CORNERS)
+    full_path = resolve_path(fields.string("corner_of"), [Path(path).parent], source=path, field="vehicle.corner_of")
+    try:
+        full = load_full_vehicle(full_path)
+    except ConfigError as exc:
+        raise ConfigError(f"{path} (vehicle.corner_of: {exc.source})", exc.field, exc.problem) from None
+    return corner_vehicle(full, corner)
