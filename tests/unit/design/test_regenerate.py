@@ -14,9 +14,12 @@ from suspension_core.controller_file import load_vertex_controllers
 REPO = Path(__file__).resolve().parents[3]
 
 
-@pytest.mark.parametrize("name", ["lti_comfort", "lti_roadholding", "lpv"])
+@pytest.mark.parametrize("name", ["lti_comfort", "lti_roadholding", "lpv",
+                                  # The full vehicle's corners, one design per axle.
+                                  "full_vehicle/front_lti_comfort", "full_vehicle/rear_lti_comfort",
+                                  "full_vehicle/front_lpv", "full_vehicle/rear_lpv"])
 def test_shipped_file_is_regenerated(tmp_path: Path, name: str, capsys) -> None:
-    out = tmp_path / f"{name}.yaml"
+    out = tmp_path / f"{name.replace('/', '_')}.yaml"
     assert synthesize_main([str(REPO / "config" / "design" / f"{name}.yaml"), "--output", str(out)]) == 0
     assert "gamma =" in capsys.readouterr().out
     shipped = load_vertex_controllers(REPO / "config" / "controllers" / f"{name}.yaml")
