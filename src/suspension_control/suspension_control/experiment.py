@@ -1,10 +1,13 @@
-"""Closed-loop runs as real ROS graphs: plant, controller and recorder as separate processes,
+"""Closed-loop runs as real ROS graphs: plant, controllers and recorder as separate processes,
 or as one composed process (``RunSpec.composed``: ``ros2 run suspension_control compose``).
 
-Each process is started with ``ros2 run`` (the real ros2cli where there is one, the
-project's stand-in otherwise), exactly as a user would start it by hand. A run ends when
-the plant reaches the scenario's duration; the controller is then stopped with Ctrl-C and
-the recorder stops by itself once the topics fall idle. Used by ``ros2 run
+A run has one plant, one recorder and one or more controller nodes: the quarter car's one
+controller, the full vehicle's four corner controllers (each in its corner's namespace,
+``NodeSpec.namespace``) or one node for the whole vehicle. Each process is started with
+``ros2 run`` (the real ros2cli where there is one, the project's stand-in otherwise),
+exactly as a user would start it by hand. A run ends when the plant reaches the scenario's
+duration; the controllers are then stopped with Ctrl-C and the recorder stops by itself
+once the topics fall idle. Used by ``ros2 run
 suspension_control demo`` and by the closed-loop integration tests.
 
 This module starts and watches processes; it imports nothing from ROS (progress display
@@ -12,6 +15,7 @@ is optional and lives in :mod:`suspension_control.cli.demo`).
 """
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -64,24 +68,34 @@ def claim_domain_id(domain_id: int | None = None) -> int:
 
 
 def _param_value(value: Any) -> str:
+    """A parameter value as ``-p NAME:=VALUE`` takes it (YAML)."""
     if isinstance(value, bool):
         return "true" if value else "false"
+    if isinstance(value, (list, tuple)):  # a YAML flow sequence: ["/a", "/b"], [1.0, 2.0]
+        return json.dumps(list(value))
     return str(value)
 
 
 @dataclass
 class NodeSpec:
-    """How to start one node: ``ros2 run <package> <executable> --ros-args ...``."""
+    """How to start one node: ``ros2 run <package> <executable> --ros-args ...``.
+
+    ``namespace`` (e.g. ``/front_left``) starts the node there (``-r __ns:=/front_left``):
+    its relative topic names resolve under it.
+    """
 
     package: str
     executable: str
     params_file: str | None = None
     overrides: dict[str, Any] = field(default_factory=dict)
     extra_args: list[str] = field(default_factory=list)
+    namespace: str | None = None
 
     def ros_args(self) -> list[str]:
         """The node's own ROS arguments (what follows ``--ros-args``)."""
         args = []
+        if self.namespace:
+            args += ["-r", f"__ns:={self.namespace}"]
         if self.params_file:
             args += ["--params-file", str(self.params_file)]
         for name, value in self.overrides.items():
@@ -104,19 +118,46 @@ def compose_argv(nodes: Sequence[NodeSpec]) -> list[str]:
 
 @dataclass
 class RunSpec:
-    """One closed-loop run: a plant, a controller and a recorder."""
+    """One closed-loop run: a plant, its controller nodes and a recorder.
+
+    ``controllers`` holds one node (the quarter car's controller, or one node for the whole
+    vehicle) or several (one per corner, each in its corner's namespace); a single NodeSpec
+    is taken as a list of one.
+    """
 
     label: str
     plant: NodeSpec
-    controller: NodeSpec
+    controllers: list[NodeSpec]
     recorder: NodeSpec
     bag_path: Path
     log_dir: Path
     timeout_s: float = 300.0
     recorder_idle_timeout_s: float = 20.0
     #: One process, one executor (``ros2 run suspension_control compose``; lockstep only)
-    #: instead of three processes.
+    #: instead of one process per node.
     composed: bool = False
+
+    def __post_init__(self) -> None:
+        if isinstance(self.controllers, NodeSpec):
+            self.controllers = [self.controllers]
+        if not self.controllers:
+            raise RunError(f"[{self.label}] a run needs at least one controller node")
+
+    @property
+    def controller(self) -> NodeSpec:
+        """The run's one controller node (ValueError if it has several)."""
+        if len(self.controllers) != 1:
+            raise ValueError(f"[{self.label}] has {len(self.controllers)} controller nodes: use .controllers")
+        return self.controllers[0]
+
+    def nodes(self) -> list[NodeSpec]:
+        """Every node of the run, in the order a composed graph lists them."""
+        return [self.plant, *self.controllers, self.recorder]
+
+
+def controller_role(node: NodeSpec) -> str:
+    """How logs and errors name a controller node: ``controller``, or ``controller /front_left``."""
+    return f"controller {node.namespace}" if node.namespace else "controller"
 
 
 @dataclass
@@ -138,6 +179,7 @@ class ManagedProcess:
         self.name = name or Path(argv[0]).name
         self.argv = argv
         self.log_path = log_path
+        self._sent: set[int] = set()
         self._log = open(log_path, "wb")
         self.proc = subprocess.Popen(argv, stdout=self._log, stderr=subprocess.STDOUT,
                                      stdin=subprocess.DEVNULL, env=None if env is None else dict(env),
@@ -157,13 +199,23 @@ class ManagedProcess:
     def wait(self, timeout: float) -> int:
         return self.proc.wait(timeout=timeout)
 
-    def stop(self, sig: int = signal.SIGINT, timeout: float = 10.0) -> int:
-        """Send ``sig`` to the process group, wait, then SIGKILL it if needed; the exit code."""
-        if self.running():
+    def interrupt(self, sig: int = signal.SIGINT) -> None:
+        """Send ``sig`` to the process group without waiting (several processes stop at once).
+
+        Once only: a second Ctrl-C would cut the node's own shutdown short.
+        """
+        if self.running() and sig not in self._sent:
+            self._sent.add(sig)
             try:
                 os.killpg(self.proc.pid, sig)
             except ProcessLookupError:
                 pass
+
+    def stop(self, sig: int = signal.SIGINT, timeout: float = 10.0) -> int:
+        """Send ``sig`` to the process group (unless :meth:`interrupt` did), wait, then SIGKILL it
+        if needed; the exit code."""
+        if self.running():
+            self.interrupt(sig)
             try:
                 self.proc.wait(timeout=timeout)
             except subprocess.TimeoutExpired:
@@ -181,7 +233,8 @@ def run_closed_loop(spec: RunSpec, env: Mapping[str, str] | None = None,
     Parameters
     ----------
     spec : RunSpec
-        The three nodes and where the bag and logs go.
+        The nodes and where the bag and logs go (``<label>-<role>.log`` per process:
+        ``lpv-plant.log``, ``lpv-controller.log`` or ``lpv-controller-front_left.log``).
     env : mapping, optional
         Environment of the processes (default: this process's).
     on_poll : callable, optional
@@ -190,7 +243,8 @@ def run_closed_loop(spec: RunSpec, env: Mapping[str, str] | None = None,
     Raises
     ------
     RunError
-        A process exited with an error, or the run did not end within ``spec.timeout_s``.
+        A process exited with an error (a controller that exits before the plant is named
+        by the run's label and its namespace), or the run did not end within ``spec.timeout_s``.
     """
     env = dict(os.environ if env is None else env)
     spec.log_dir.mkdir(parents=True, exist_ok=True)
@@ -200,7 +254,7 @@ def run_closed_loop(spec: RunSpec, env: Mapping[str, str] | None = None,
     procs: list[ManagedProcess] = []
 
     def start(name: str, argv: list[str]) -> ManagedProcess:
-        proc = ManagedProcess(argv, spec.log_dir / f"{spec.label}-{name}.log", env, name)
+        proc = ManagedProcess(argv, spec.log_dir / f"{spec.label}-{name.replace(' /', '-')}.log", env, name)
         procs.append(proc)
         return proc
 
@@ -209,23 +263,28 @@ def run_closed_loop(spec: RunSpec, env: Mapping[str, str] | None = None,
         return _run_composed(spec, start, procs, t0, on_poll)
     try:
         recorder = start("recorder", spec.recorder.argv())
-        controller = start("controller", spec.controller.argv())
+        controllers = [start(controller_role(node), node.argv()) for node in spec.controllers]
         plant = start("plant", spec.plant.argv())
 
         def others_alive() -> None:
             # The recorder may close its bag by itself (idle) while the plant shuts down;
             # any other exit before the plant's is a failure.
-            if not controller.running() or (not recorder.running() and recorder.proc.returncode != 0):
-                failed = controller if not controller.running() else recorder
+            failed = next((c for c in controllers if not c.running()), None)
+            if failed is None and not recorder.running() and recorder.proc.returncode != 0:
+                failed = recorder
+            if failed is not None:
                 raise RunError(f"[{spec.label}] the {failed.name} exited early (code "
                                f"{failed.proc.returncode}):\n{failed.tail()}")
 
         _watch(plant, spec, t0, on_poll, others_alive)
         if plant.proc.returncode != 0:
             raise RunError(f"[{spec.label}] the plant failed (code {plant.proc.returncode}):\n{plant.tail()}")
-        if controller.stop(signal.SIGINT) not in (0, -signal.SIGINT):
-            raise RunError(f"[{spec.label}] the controller failed (code {controller.proc.returncode}):\n"
-                           f"{controller.tail()}")
+        for controller in controllers:  # all at once: their shutdowns overlap
+            controller.interrupt(signal.SIGINT)
+        for controller in controllers:
+            if controller.stop(signal.SIGINT) not in (0, -signal.SIGINT):
+                raise RunError(f"[{spec.label}] the {controller.name} failed (code {controller.proc.returncode}):"
+                               f"\n{controller.tail()}")
         deadline = time.monotonic() + spec.recorder_idle_timeout_s
         while recorder.running() and time.monotonic() < deadline:
             time.sleep(0.05)
@@ -237,6 +296,8 @@ def run_closed_loop(spec: RunSpec, env: Mapping[str, str] | None = None,
         return RunResult(spec.label, spec.bag_path, time.monotonic() - t0, plant.output())
     finally:
         for proc in reversed(procs):
+            proc.interrupt(signal.SIGINT)
+        for proc in reversed(procs):
             proc.stop(signal.SIGINT)
 
 
@@ -244,7 +305,7 @@ def _run_composed(spec: RunSpec, start: Callable[[str, list[str]], ManagedProces
                   t0: float, on_poll: Callable[[], None] | None) -> RunResult:
     """:func:`run_closed_loop` of a composed graph: one process, ended by the plant."""
     try:
-        graph = start("graph", compose_argv([spec.plant, spec.controller, spec.recorder]))
+        graph = start("graph", compose_argv(spec.nodes()))
         _watch(graph, spec, t0, on_poll)
         if graph.proc.returncode != 0:
             raise RunError(f"[{spec.label}] the composed graph failed (code {graph.proc.returncode}):\n"

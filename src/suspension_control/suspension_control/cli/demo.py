@@ -1,15 +1,19 @@
-"""``ros2 run suspension_control demo``: the bump comparison end to end.
+"""``ros2 run suspension_control demo``: strategies compared end to end.
 
-For each strategy of the demo file (default ``config/demo/bump_comparison.yaml``): a real
-ROS graph of three processes started with ``ros2 run`` (plant, controller, recorder), in
-lockstep by default, recorded to MCAP; then ``analyze`` over all runs writes the report
-folder (comparison table and figures) and the KPI table is printed.
+For each run of the demo file (default ``config/demo/bump_comparison.yaml``, the quarter
+car's bump comparison; ``config/demo/full_vehicle.yaml`` the full vehicle's) on each of its
+scenarios: a real ROS graph started with ``ros2 run`` (plant, the run's controller nodes,
+recorder), in lockstep by default, recorded to MCAP; then ``analyze`` over the runs of each
+scenario writes the report folder (comparison table and figures) and the KPI table is
+printed. The full vehicle's runs have a controller node per corner, each in its corner's
+namespace, or one node for the whole vehicle (:func:`load_demo_config`).
 
 Examples
 --------
     ros2 run suspension_control demo
     ros2 run suspension_control demo --scenario config/scenarios/pothole.yaml --plant two_dof
     ros2 run suspension_control demo --pacing realtime --only passive,lpv
+    ros2 run suspension_control demo --config config/demo/full_vehicle.yaml
 
 Each demo claims a ROS domain of its own (a lock file per domain: two demos, or a demo
 and a test session, never share one); ``--domain-id env`` uses the environment's
@@ -24,59 +28,192 @@ import os
 import subprocess
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from suspension_control.experiment import NodeSpec, RunError, RunSpec, claim_domain_id, run_closed_loop
 from suspension_core.cli import EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, check_output_dir, print_error
 from suspension_core.errors import ConfigError
+from suspension_core.full_vehicle import CORNERS
 from suspension_core.paths import repository_root, resolve_path
 from suspension_core.yaml_io import load_yaml_file
 
-#: The controller status topic the progress display follows (the controller's default).
+#: The controller status topic the progress display follows by default (the controller's own).
 STATUS_TOPIC = "/suspension/controller_status"
+#: The ways a run names its controller nodes (exactly one per run).
+CONTROLLER_KEYS = ("controller_params", "corner_params", "controller")
 
 
 def _require(mapping: Any, key: str, source: Path, where: str) -> Any:
     if not isinstance(mapping, dict) or key not in mapping:
-        raise ConfigError(source, f"{where}.{key}", "missing")
+        raise ConfigError(source, f"{where}.{key}".lstrip("."), "missing")
     return mapping[key]
 
 
 def _input_file(path: str | Path, source: str | Path, field: str) -> str:
     """An input the demo file names, found by the one path policy (the demo file's folder first)."""
+    if not isinstance(path, (str, Path)) or not str(path):
+        raise ConfigError(source, field, f"expected a file name, got {path!r}")
     return str(resolve_path(path, [Path(source).parent], source=source, field=field))
+
+
+def _positive(value: Any, source: Path, field: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value <= 86400:
+        raise ConfigError(source, field, f"expected 0 < seconds <= 86400, got {value!r}")
+    return float(value)
 
 
 def load_demo_config(path: Path) -> dict[str, Any]:
     """The ``demo:`` mapping of a demo file, checked (ConfigError naming the file and field).
 
-    Input paths (scenario, params files, designs) are resolved by the one path policy
+    A demo file names one scenario (``scenario_file``) or several (``scenarios``: a list
+    of ``{label, scenario_file, duration_s}``, each run on every one). A run names its
+    controller nodes in one of three ways:
+
+    - ``controller_params: FILE``: one ``controller_node`` in the root namespace (the quarter car);
+    - ``corner_params: {front_left: FILE, ...}``: one ``controller_node`` per corner of the
+      full vehicle, each in its corner's namespace (``demo.corners``), all four corners given;
+    - ``controller: {package, executable, params_file}``: one node for the whole vehicle.
+
+    Input paths (scenarios, params files, designs) are resolved by the one path policy
     (:func:`suspension_core.paths.resolve_path`: the demo file's folder, the current
     folder, the repository root) and given back absolute; outputs (``output_dir``, the
-    keys of ``controller_files``) stay as written, relative to the repository root.
+    keys of ``controller_files``) stay as written, relative to the repository root. All of
+    it is checked before any process starts.
     """
     data = load_yaml_file(path)
     demo = _require(data, "demo", path, "")
-    for key in ("scenario_file", "plant", "recorder", "runs", "parameter_names"):
+    for key in ("plant", "recorder", "runs", "parameter_names"):
         _require(demo, key, path, "demo")
     if demo.get("backend", "mujoco") not in ("mujoco", "two_dof"):
         raise ConfigError(path, "demo.backend", f"must be mujoco or two_dof, got {demo['backend']!r}")
     if demo.get("pacing", "lockstep") not in ("lockstep", "realtime"):
         raise ConfigError(path, "demo.pacing", f"must be lockstep or realtime, got {demo['pacing']!r}")
+    if not isinstance(demo.get("composed", False), bool):
+        raise ConfigError(path, "demo.composed", f"must be true or false, got {demo['composed']!r}")
+    if demo.get("duration_s") is not None:
+        demo["duration_s"] = _positive(demo["duration_s"], path, "demo.duration_s")
+    _load_scenarios(demo, path)
     if not isinstance(demo["runs"], list) or not demo["runs"]:
         raise ConfigError(path, "demo.runs", "must be a non-empty list")
-    demo["scenario_file"] = _input_file(demo["scenario_file"], path, "demo.scenario_file")
     for node in ("plant", "recorder"):
         demo[node]["params_file"] = _input_file(_require(demo[node], "params_file", path, f"demo.{node}"), path,
                                                 f"demo.{node}.params_file")
+    labels = set()
     for i, run in enumerate(demo["runs"]):
-        _require(run, "label", path, f"demo.runs[{i}]")
-        run["controller_params"] = _input_file(_require(run, "controller_params", path, f"demo.runs[{i}]"), path,
-                                               f"demo.runs[{i}].controller_params")
+        where = f"demo.runs[{i}]"
+        label = _require(run, "label", path, where)
+        if label in labels:
+            raise ConfigError(path, f"{where}.label", f"{label!r} is the label of an earlier run too")
+        labels.add(label)
+        given = [key for key in CONTROLLER_KEYS if key in run]
+        if len(given) != 1:
+            raise ConfigError(path, where, f"run {label!r}: give exactly one of {', '.join(CONTROLLER_KEYS)} "
+                              f"(its controller nodes), got {len(given) or 'none'}")
+        if "controller_params" in run:
+            run["controller_params"] = _input_file(run["controller_params"], path, f"{where}.controller_params")
+        elif "corner_params" in run:
+            corners = run["corner_params"]
+            if not isinstance(corners, dict):
+                raise ConfigError(path, f"{where}.corner_params", "expected a mapping corner: params file")
+            unknown = sorted(set(corners) - set(CORNERS))
+            if unknown:
+                raise ConfigError(path, f"{where}.corner_params.{unknown[0]}", f"unknown corner (corners: "
+                                  f"{', '.join(CORNERS)})")
+            run["corner_params"] = {corner: _input_file(_require(corners, corner, path, f"{where}.corner_params"),
+                                                        path, f"{where}.corner_params.{corner}")
+                                    for corner in CORNERS}
+        else:
+            node = run["controller"]
+            for key in ("package", "executable"):
+                if not isinstance(_require(node, key, path, f"{where}.controller"), str):
+                    raise ConfigError(path, f"{where}.controller.{key}", "expected a name")
+            node["params_file"] = _input_file(_require(node, "params_file", path, f"{where}.controller"), path,
+                                              f"{where}.controller.params_file")
+    if any("corner_params" in run for run in demo["runs"]):
+        demo["corners"] = _corner_namespaces(demo, path)
     demo["controller_files"] = {target: _input_file(design, path, f"demo.controller_files.{target}")
                                 for target, design in (demo.get("controller_files") or {}).items()}
+    _check_progress(demo, path)
     return demo
+
+
+def _load_scenarios(demo: dict[str, Any], path: Path) -> None:
+    """Resolve ``scenario_file`` or ``scenarios`` (exactly one of them)."""
+    if ("scenario_file" in demo) == ("scenarios" in demo):
+        raise ConfigError(path, "demo.scenario_file", "give either scenario_file (one scenario) or scenarios "
+                          "(a list), not both or neither")
+    if "scenario_file" in demo:
+        demo["scenario_file"] = _input_file(demo["scenario_file"], path, "demo.scenario_file")
+        return
+    if not isinstance(demo["scenarios"], list) or not demo["scenarios"]:
+        raise ConfigError(path, "demo.scenarios", "must be a non-empty list")
+    labels = set()
+    for i, scenario in enumerate(demo["scenarios"]):
+        where = f"demo.scenarios[{i}]"
+        label = _require(scenario, "label", path, where)
+        if not isinstance(label, str) or not label.replace("_", "").isalnum() or label in labels:
+            raise ConfigError(path, f"{where}.label", f"expected a new name of letters, digits and _, got {label!r}")
+        labels.add(label)
+        scenario["scenario_file"] = _input_file(_require(scenario, "scenario_file", path, where), path,
+                                                f"{where}.scenario_file")
+        if scenario.get("duration_s") is not None:
+            scenario["duration_s"] = _positive(scenario["duration_s"], path, f"{where}.duration_s")
+
+
+def _corner_namespaces(demo: dict[str, Any], path: Path) -> dict[str, str]:
+    """``demo.corners`` (corner: namespace), all four, checked against the plant's ``corner_namespaces``."""
+    corners = _require(demo, "corners", path, "demo")
+    if not isinstance(corners, dict):
+        raise ConfigError(path, "demo.corners", "expected a mapping corner: namespace")
+    namespaces = {}
+    for corner in CORNERS:
+        namespace = _require(corners, corner, path, "demo.corners")
+        if not isinstance(namespace, str) or not namespace.startswith("/"):
+            raise ConfigError(path, f"demo.corners.{corner}", f"expected an absolute namespace, got {namespace!r}")
+        namespaces[corner] = namespace
+    unknown = sorted(set(corners) - set(CORNERS))
+    if unknown:
+        raise ConfigError(path, f"demo.corners.{unknown[0]}", f"unknown corner (corners: {', '.join(CORNERS)})")
+    plant_file = demo["plant"]["params_file"]
+    plant_namespaces = (demo["plant"].get("overrides") or {}).get("corner_namespaces",
+                                                                  _params_file_value(plant_file, "corner_namespaces"))
+    if plant_namespaces is not None:
+        for i, corner in enumerate(CORNERS):
+            theirs = plant_namespaces[i] if isinstance(plant_namespaces, list) and i < len(plant_namespaces) else None
+            if theirs != namespaces[corner]:
+                raise ConfigError(path, f"demo.corners.{corner}", f"namespace {namespaces[corner]} but the plant "
+                                  f"({plant_file}) has corner_namespaces[{i}] = {theirs!r}: the corner's controller "
+                                  "would not meet the plant's topics")
+    return namespaces
+
+
+def _params_file_value(path: str, name: str) -> Any:
+    """A parameter's value in a ROS params file (the first node section that sets it), or None."""
+    try:
+        data = load_yaml_file(Path(path))
+    except ConfigError:
+        return None  # the node itself refuses an unreadable file, in one line
+    for section in (data or {}).values() if isinstance(data, dict) else ():
+        params = section.get("ros__parameters") if isinstance(section, dict) else None
+        if isinstance(params, dict) and name in params:
+            return params[name]
+    return None
+
+
+def _check_progress(demo: dict[str, Any], path: Path) -> None:
+    """``demo.progress``: what the progress display follows (default: the controller's status)."""
+    progress = demo.setdefault("progress", {"status_topic": STATUS_TOPIC})
+    if not isinstance(progress, dict):
+        raise ConfigError(path, "demo.progress", "expected a mapping")
+    if "recorder_progress_topic" in progress:
+        _require(progress, "counted_topic", path, "demo.progress")
+        step = progress.setdefault("sample_time_s", 0.001)
+        if isinstance(step, bool) or not isinstance(step, (int, float)) or not 0 < step < 1:
+            raise ConfigError(path, "demo.progress.sample_time_s", f"expected 0 < seconds < 1, got {step!r}")
+    else:
+        progress.setdefault("status_topic", STATUS_TOPIC)
 
 
 def ensure_controller_files(demo: dict[str, Any]) -> None:
@@ -86,53 +223,105 @@ def ensure_controller_files(demo: dict[str, Any]) -> None:
         if target_path.exists():
             continue
         print(f"[demo] {target} is missing: synthesizing it from {design}", flush=True)
+        target_path.parent.mkdir(parents=True, exist_ok=True)
         cmd = ["ros2", "run", "suspension_control", "synthesize", design, "--output", str(target_path)]
         if subprocess.run(cmd).returncode != 0:
             raise RunError(f"synthesis of {target} from {design} failed")
 
 
+@dataclass
+class ScenarioRuns:
+    """The runs of a demo on one scenario, and where their bags, logs and report go."""
+
+    label: str              # "" for a demo file with one scenario_file
+    scenario_file: str
+    duration_s: float | None  # what the plant is told (None: the scenario's own)
+    output_dir: Path
+    specs: list[RunSpec]
+
+    @property
+    def expected_duration_s(self) -> float | None:
+        """The simulated time every run should reach."""
+        return self.duration_s or scenario_duration_s(Path(self.scenario_file))
+
+
+def demo_scenarios(demo: dict[str, Any]) -> list[dict[str, Any]]:
+    """The demo's scenarios as ``{label, scenario_file, duration_s}`` (label "" for a single ``scenario_file``)."""
+    if "scenarios" in demo:
+        return [dict(s, duration_s=demo.get("duration_s") or s.get("duration_s")) for s in demo["scenarios"]]
+    return [{"label": "", "scenario_file": demo["scenario_file"], "duration_s": demo.get("duration_s")}]
+
+
+def build_scenario_runs(demo: dict[str, Any], output_dir: Path, only: set[str] | None = None, *,
+                        composed: bool | None = None) -> list[ScenarioRuns]:
+    """The runs of a demo file (:func:`load_demo_config`) per scenario, with the scenario, backend,
+    pacing and duration applied; ``composed`` (default: the file's ``composed``): each run one
+    process (lockstep). ``duration_s`` of the demo (``--duration``) wins over a scenario's."""
+    composed = demo.get("composed", False) if composed is None else composed
+    groups = []
+    for scenario in demo_scenarios(demo):
+        folder = output_dir / scenario["label"] if scenario["label"] else output_dir
+        specs = [_run_spec(demo, run, scenario, folder, composed)
+                 for run in demo["runs"] if not only or run["label"] in only]
+        groups.append(ScenarioRuns(scenario["label"], scenario["scenario_file"], scenario["duration_s"], folder,
+                                   specs))
+    return groups
+
+
 def build_run_specs(demo: dict[str, Any], output_dir: Path, only: set[str] | None = None, *,
-                    composed: bool = False) -> list[RunSpec]:
-    """The RunSpecs of a demo file (:func:`load_demo_config`), with its scenario, backend, pacing and
-    duration (``duration_s``, if set) applied; ``composed``: each run one process (lockstep)."""
+                    composed: bool | None = None) -> list[RunSpec]:
+    """Every RunSpec of a demo file, scenario after scenario (:func:`build_scenario_runs`)."""
+    return [spec for group in build_scenario_runs(demo, output_dir, only, composed=composed) for spec in group.specs]
+
+
+def _run_spec(demo: dict[str, Any], run: dict[str, Any], scenario: dict[str, Any], folder: Path,
+              composed: bool) -> RunSpec:
     names = demo["parameter_names"]
     pacing = demo.get("pacing", "lockstep")
-    specs = []
-    for run in demo["runs"]:
-        label = run["label"]
-        if only and label not in only:
-            continue
-        bag = output_dir / "runs" / f"{label}.mcap"
-        plant_cfg = demo["plant"]
-        plant = NodeSpec(plant_cfg.get("package", "quarter_car_sim"), plant_cfg.get("executable", "plant_node"),
-                         plant_cfg["params_file"],
-                         {names["plant_scenario"]: demo["scenario_file"],
-                          names["plant_backend"]: demo.get("backend", "mujoco"),
-                          names["plant_pacing"]: pacing,
-                          names["plant_wait_for_subscribers"]: int(plant_cfg.get("wait_for_subscribers", 2)),
-                          **({names.get("plant_duration", "duration_s"): demo["duration_s"]}
-                             if demo.get("duration_s") else {}),
-                          **(plant_cfg.get("overrides") or {})})
-        controller = NodeSpec("suspension_control", "controller_node", run["controller_params"],
-                              {names["controller_pacing"]: pacing})
-        rec_cfg = demo["recorder"]
-        recorder = NodeSpec(rec_cfg.get("package", "suspension_control"), rec_cfg.get("executable", "recorder"),
-                            rec_cfg["params_file"],
-                            {names["recorder_output"]: str(bag), **(rec_cfg.get("overrides") or {})})
-        specs.append(RunSpec(label, plant, controller, recorder, bag, output_dir / "logs", composed=composed))
-    return specs
+    label = run["label"]
+    bag = folder / "runs" / f"{label}.mcap"
+    plant_cfg = demo["plant"]
+    plant_params = {names["plant_scenario"]: scenario["scenario_file"]}
+    if "plant_backend" in names:  # the quarter car's plant has two backends, the full vehicle's one
+        plant_params[names["plant_backend"]] = demo.get("backend", "mujoco")
+    plant_params[names["plant_pacing"]] = pacing
+    plant_params[names["plant_wait_for_subscribers"]] = int(plant_cfg.get("wait_for_subscribers", 2))
+    if scenario["duration_s"]:
+        plant_params[names.get("plant_duration", "duration_s")] = scenario["duration_s"]
+    plant = NodeSpec(plant_cfg.get("package", "quarter_car_sim"), plant_cfg.get("executable", "plant_node"),
+                     plant_cfg["params_file"], {**plant_params, **(plant_cfg.get("overrides") or {})})
+    pace = {names["controller_pacing"]: pacing}
+    if "controller_params" in run:
+        controllers = [NodeSpec("suspension_control", "controller_node", run["controller_params"], dict(pace))]
+    elif "corner_params" in run:
+        controllers = [NodeSpec("suspension_control", "controller_node", run["corner_params"][corner], dict(pace),
+                                namespace=demo["corners"][corner]) for corner in CORNERS]
+    else:
+        node = run["controller"]
+        controllers = [NodeSpec(node["package"], node["executable"], node["params_file"],
+                                {**pace, **(node.get("overrides") or {})})]
+    rec_cfg = demo["recorder"]
+    recorder = NodeSpec(rec_cfg.get("package", "suspension_control"), rec_cfg.get("executable", "recorder"),
+                        rec_cfg["params_file"], {names["recorder_output"]: str(bag), **(rec_cfg.get("overrides") or {})})
+    return RunSpec(label, plant, controllers, recorder, bag, folder / "logs", composed=composed)
 
 
 class SimTimeProgress:
-    """Shows the simulation time of the running graph: the stamps of the controller's status.
+    """Shows the simulation time of the running graph, from one of two sources (``demo.progress``).
 
-    The status comes 10 times per simulated second; /clock would come 1,000 times, each
-    one a message the plant sends across processes just for this display.
+    - ``status_topic`` (the quarter car's default): the stamps of the controller's status,
+      10 per simulated second; /clock would come 1,000 times, each one a message the plant
+      sends across processes just for this display.
+    - ``recorder_progress_topic`` with ``counted_topic`` and ``sample_time_s``: the
+      recorder's progress (published anyway, for the lockstep plant's flow control, at
+      least every 100 messages and every 0.1 s), the messages of ``counted_topic`` written
+      so far times the sample time. Every run has a recorder, whatever its controllers.
     """
 
-    def __init__(self, label: str, duration_s: float | None, status_topic: str = STATUS_TOPIC) -> None:
+    def __init__(self, label: str, duration_s: float | None, status_topic: str = STATUS_TOPIC, *,
+                 recorder_progress_topic: str | None = None, counted_topic: str | None = None,
+                 sample_time_s: float = 0.001) -> None:
         import rclpy
-        from suspension_msgs.msg import ControllerStatus
 
         self._rclpy = rclpy
         self._context = rclpy.context.Context()
@@ -145,10 +334,30 @@ class SimTimeProgress:
         self._duration_s = duration_s
         self._last_print = 0.0
         self._tty = sys.stdout.isatty()
-        self._node.create_subscription(ControllerStatus, status_topic, self._on_status, 10)
+        if recorder_progress_topic:
+            from suspension_msgs.msg import RecorderProgress
+            from suspension_ros.qos import PROGRESS_QOS
+
+            self._counted_topic, self._sample_time_s = counted_topic, sample_time_s
+            self._node.create_subscription(RecorderProgress, recorder_progress_topic, self._on_progress,
+                                           PROGRESS_QOS)
+        else:
+            from suspension_msgs.msg import ControllerStatus
+
+            self._node.create_subscription(ControllerStatus, status_topic, self._on_status, 10)
+
+    @classmethod
+    def for_demo(cls, demo: dict[str, Any], label: str, duration_s: float | None) -> "SimTimeProgress":
+        """The display ``demo.progress`` asks for."""
+        return cls(label, duration_s, **demo.get("progress", {}))
 
     def _on_status(self, msg: Any) -> None:
         self.sim_time_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+    def _on_progress(self, msg: Any) -> None:
+        if self._counted_topic in msg.topics:
+            written = msg.messages_written[list(msg.topics).index(self._counted_topic)]
+            self.sim_time_s = max(0, written - 1) * self._sample_time_s  # sample 0 is at t = 0
 
     def poll(self) -> None:
         self._executor.spin_once(timeout_sec=0.0)
@@ -179,6 +388,25 @@ def scenario_duration_s(path: Path) -> float | None:
         return None
 
 
+def analyse(group: ScenarioRuns) -> None:
+    """Analyse the runs of one scenario into ``<output>/report`` (RunError if a run is incomplete)."""
+    bags = [str(spec.bag_path) for spec in group.specs]
+    labels = [spec.label for spec in group.specs]
+    # ---- analysis call site -------------------------------------------------------------------
+    # `analyze` reads one corner of a bag: the root namespace's /suspension/measurement, or in a
+    # full-vehicle bag the first corner's (/front_left/suspension/measurement; the other corners
+    # and the chassis state are listed as not used). The full-vehicle analysis (per-corner KPIs,
+    # chassis, ISO 2631 axes) is switched in here, for the runs whose plant is the vehicle's.
+    cmd = ["ros2", "run", "suspension_control", "analyze", *bags, "--labels", *labels,
+           "--output", str(group.output_dir / "report")]
+    # --------------------------------------------------------------------------------------------
+    duration = group.expected_duration_s
+    if duration:  # a run that ended early is incomplete too
+        cmd += ["--expect-duration", f"{duration:g}"]
+    if subprocess.run(cmd).returncode != 0:  # 1: a run is incomplete (named above), 2: a bag unreadable
+        raise RunError("the analysis failed or found an incomplete run (see above)")
+
+
 def main(args: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="ros2 run suspension_control demo", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -200,17 +428,27 @@ def main(args: list[str] | None = None) -> int:
     ns = parser.parse_args(args)
 
     try:
-        demo = load_demo_config(resolve_path(ns.config, source="--config", field="demo file"))
+        config = resolve_path(ns.config, source="--config", field="demo file")
+        demo = load_demo_config(config)
         if ns.scenario:
-            demo["scenario_file"] = str(resolve_path(ns.scenario, source="--scenario", field="scenario file"))
+            scenario = str(resolve_path(ns.scenario, source="--scenario", field="scenario file"))
+            if "scenarios" in demo:  # the one scenario instead of the file's list
+                demo["scenarios"] = [{"label": Path(scenario).stem, "scenario_file": scenario}]
+            else:
+                demo["scenario_file"] = scenario
     except ConfigError as exc:
         print_error("demo", exc)
         return EXIT_USAGE
     if ns.plant:
+        if "plant_backend" not in demo["parameter_names"]:
+            print_error("demo", f"--plant: the plant of {ns.config} ({demo['plant'].get('executable')}) has one "
+                        "backend")
+            return EXIT_USAGE
         demo["backend"] = ns.plant
     if ns.pacing:
         demo["pacing"] = ns.pacing
-    if ns.composed and demo.get("pacing", "lockstep") != "lockstep":
+    composed = ns.composed or demo.get("composed", False)
+    if composed and demo.get("pacing", "lockstep") != "lockstep":
         print_error("demo", "--composed runs in lockstep only (the pacing is realtime)")
         return EXIT_USAGE
     if ns.duration is not None:
@@ -220,7 +458,8 @@ def main(args: list[str] | None = None) -> int:
         demo["duration_s"] = ns.duration
     output_dir = repository_root() / (ns.output or demo.get("output_dir", "out/demo"))
     only = set(ns.only.split(",")) if ns.only else None
-    specs = build_run_specs(demo, output_dir, only, composed=ns.composed)
+    groups = build_scenario_runs(demo, output_dir, only, composed=composed)
+    specs = [spec for group in groups for spec in group.specs]
     if not specs:
         print_error("demo", f"no run matches --only {ns.only}")
         return EXIT_USAGE
@@ -230,38 +469,41 @@ def main(args: list[str] | None = None) -> int:
     except (UsageError, RunError) as exc:
         print_error("demo", exc)
         return EXIT_USAGE
-    print(f"[demo] scenario {demo['scenario_file']}, plant {demo.get('backend')}, pacing {demo.get('pacing')}"
-          f"{', composed' if ns.composed else ''}, "
+    scenarios = ", ".join(f"{g.label} {g.scenario_file}" if g.label else g.scenario_file for g in groups)
+    backend = f", plant {demo.get('backend')}" if "plant_backend" in demo["parameter_names"] else ""
+    print(f"[demo] scenario {scenarios}{backend}, pacing {demo.get('pacing')}"
+          f"{', composed' if composed else ''}, "
           f"{len(specs)} run(s), ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}, output {output_dir}", flush=True)
     t0 = time.monotonic()
     try:
         if not ns.skip_runs:
             ensure_controller_files(demo)
-            duration = demo.get("duration_s") or scenario_duration_s(Path(demo["scenario_file"]))
-            for i, spec in enumerate(specs, 1):
-                print(f"[demo] run {i}/{len(specs)}: {spec.label}", flush=True)
-                progress = SimTimeProgress(spec.label, duration)
-                try:
-                    result = run_closed_loop(spec, on_poll=progress.poll)
-                finally:
-                    progress.close()
-                print(f"[demo] run {spec.label} done in {result.wall_time_s:.1f} s -> {result.bag_path}",
-                      flush=True)
-        print("[demo] analysing the runs", flush=True)
-        cmd = ["ros2", "run", "suspension_control", "analyze", *[str(s.bag_path) for s in specs],
-               "--labels", *[s.label for s in specs], "--output", str(output_dir / "report")]
-        duration = demo.get("duration_s") or scenario_duration_s(Path(demo["scenario_file"]))
-        if duration:  # a run that ended early is incomplete too
-            cmd += ["--expect-duration", f"{duration:g}"]
-        if subprocess.run(cmd).returncode != 0:  # 1: a run is incomplete (named above), 2: a bag unreadable
-            raise RunError("the analysis failed or found an incomplete run (see above)")
+            i = 0
+            for group in groups:
+                for spec in group.specs:
+                    i += 1
+                    title = f"{group.label}/{spec.label}" if group.label else spec.label
+                    print(f"[demo] run {i}/{len(specs)}: {title}", flush=True)
+                    progress = SimTimeProgress.for_demo(demo, title, group.expected_duration_s)
+                    try:
+                        result = run_closed_loop(spec, on_poll=progress.poll)
+                    except RunError as exc:
+                        raise RunError(f"{group.label}: {exc}" if group.label else str(exc)) from None
+                    finally:
+                        progress.close()
+                    print(f"[demo] run {title} done in {result.wall_time_s:.1f} s -> {result.bag_path}",
+                          flush=True)
+        for group in groups:
+            print(f"[demo] analysing the runs{' on ' + group.label if group.label else ''}", flush=True)
+            analyse(group)
     except RunError as exc:
         print(f"[demo] FAILED: {exc}", file=sys.stderr)
         return EXIT_FAILURE
     except KeyboardInterrupt:
         print("\n[demo] interrupted", file=sys.stderr)
         return 130
-    print(f"[demo] done in {time.monotonic() - t0:.1f} s; report: {output_dir / 'report'}", flush=True)
+    reports = ", ".join(str(group.output_dir / "report") for group in groups)
+    print(f"[demo] done in {time.monotonic() - t0:.1f} s; report: {reports}", flush=True)
     return EXIT_OK
 
 
