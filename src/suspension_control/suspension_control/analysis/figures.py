@@ -3,6 +3,13 @@
 - ``time_series.png``: z_s, z_s'', z_def, rho and the actuator force of all runs, one
   subplot each, shared time axis; the same five as individual PNGs.
 - ``psd.png``: Welch power spectral densities of z_s'' and z_def.
+
+Full-vehicle runs (:func:`full_vehicle_figures`): the figures above per corner, in a folder
+named after the corner, and for the chassis
+
+- ``chassis.png``: heave, pitch and roll (left) and their rates (right) against time;
+  ``chassis_event.png`` the same around the first road event;
+- ``seat_accel.png``: the seat's vertical acceleration against time and its Welch PSD.
 """
 from __future__ import annotations
 
@@ -22,7 +29,7 @@ from scipy import signal  # noqa: E402
 
 from suspension_core.cli import write_atomically  # noqa: E402
 
-from .run_data import RunData  # noqa: E402
+from .run_data import FullVehicleRun, RunData  # noqa: E402
 
 # (file stem, y label, accessor)
 TIME_SERIES = (
@@ -175,3 +182,76 @@ def psd_figure(runs: Sequence[RunData], output_dir: Path) -> Path:
     _legend(axes[0])
     fig.tight_layout()
     return _save(fig, output_dir / "psd.png")
+
+
+# (y label, scale, ChassisState field): motion (left column) and rate (right column) per row.
+CHASSIS_SERIES = (
+    (("heave [mm]", 1e3, "heave_m"), ("heave rate [m/s]", 1.0, "heave_rate_m_s")),
+    (("pitch [deg] (> 0 nose down)", float(np.degrees(1.0)), "pitch_rad"),
+     ("pitch rate [deg/s]", float(np.degrees(1.0)), "pitch_rate_rad_s")),
+    (("roll [deg] (> 0 left up)", float(np.degrees(1.0)), "roll_rad"),
+     ("roll rate [deg/s]", float(np.degrees(1.0)), "roll_rate_rad_s")),
+)
+
+
+def chassis_figure(runs: Sequence[FullVehicleRun], path: Path, window_s: tuple[float, float] | None = None) -> Path:
+    """Heave, pitch and roll and their rates of every run against time (a 3 x 2 grid)."""
+    fig, axes = plt.subplots(len(CHASSIS_SERIES), 2, sharex=True, figsize=(12, 9))
+    for row, pair in zip(axes, CHASSIS_SERIES):
+        for ax, (ylabel, scale, name) in zip(row, pair):
+            for index, run in enumerate(runs):
+                ax.plot(run.chassis.time_s, scale * run.chassis.signals[name], label=run.label, linewidth=1.0,
+                        color=f"C{index % 10}")
+            ax.set_ylabel(ylabel)
+            ax.grid(True, alpha=0.3)
+    _legend(axes[0][0])
+    if window_s is not None:
+        axes[-1][0].set_xlim(*window_s)
+        fig.suptitle(f"around the road event: {window_s[0]:.2f} s to {window_s[1]:.2f} s")
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def seat_accel_figure(runs: Sequence[FullVehicleRun], path: Path) -> Path:
+    """The seat's vertical acceleration of every run against time, and its Welch PSD."""
+    fig, axes = plt.subplots(2, 1, figsize=(10, 8))
+    for index, run in enumerate(runs):
+        chassis = run.chassis
+        axes[0].plot(chassis.time_s, chassis.seat_accel_m_s2, label=run.label, linewidth=1.0, color=f"C{index % 10}")
+        f, p = welch_psd(chassis.seat_accel_m_s2, 1.0 / chassis.sample_time_s)
+        axes[1].loglog(f[1:], p[1:], label=run.label, linewidth=1.0, color=f"C{index % 10}")
+    axes[0].set_ylabel("seat z'' [m/s$^2$]")
+    axes[0].set_xlabel("time [s]")
+    axes[1].set_ylabel("PSD seat z'' [(m/s$^2$)$^2$/Hz]")
+    axes[1].set_xlabel("frequency [Hz]")
+    for ax in axes:
+        ax.grid(True, which="both", alpha=0.3)
+    _legend(axes[0])
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def full_vehicle_figures(runs: Sequence[FullVehicleRun], output_dir: Path, *,
+                         event_times_s: dict[str, float] | None = None,
+                         event_window_s: tuple[float, float] = (-0.25, 2.5), corners: bool = True,
+                         processes: int = 2) -> list[Path]:
+    """The chassis figures and (``corners``) each corner's :func:`all_figures` in ``output_dir/<corner>/``.
+
+    ``event_times_s``: corner name -> time of that corner's road event [s] (each corner's figures
+    zoom on its own; the chassis' on the earliest).
+    """
+    output_dir.mkdir(parents=True, exist_ok=True)
+    events = {c: t for c, t in (event_times_s or {}).items() if t is not None and np.isfinite(t)}
+    files = [chassis_figure(runs, output_dir / "chassis.png")]
+    if events:
+        first = min(events.values())
+        files.append(chassis_figure(runs, output_dir / "chassis_event.png",
+                                    (first + event_window_s[0], first + event_window_s[1])))
+    files.append(seat_accel_figure(runs, output_dir / "seat_accel.png"))
+    if corners:
+        for corner in runs[0].corners:
+            files += all_figures([run.corners[corner] for run in runs], output_dir / corner,
+                                 event_time_s=events.get(corner), event_window_s=event_window_s, processes=processes)
+    return files

@@ -28,6 +28,24 @@ the whole run: the step time (detected over the whole run unless given), z_s(0) 
 F_static. a_w is weighted over the whole run and its RMS taken over the window, so the
 Wk filter's start-up transient at the window start does not count.
 
+Full vehicle (:func:`compute_chassis_kpis`, :class:`ChassisKpis`): each corner has the KPIs
+above; the chassis (ChassisState) has
+
+- ``rms_heave_accel_m_s2``: RMS of the heave acceleration z'' at the centre of gravity;
+- ``rms_pitch_rate_rad_s``, ``rms_roll_rate_rad_s`` (and ``_deg_s``): RMS of the pitch and roll rates;
+- ``peak_abs_heave_m``, ``peak_abs_pitch_rad``, ``peak_abs_roll_rad``: peak |heave|, |pitch|, |roll|;
+- ``rms_seat_accel_m_s2`` and ``wk_rms_seat_accel_m_s2``: the seat's vertical acceleration, RMS
+  and a_w,z (ISO 2631-1 Wk);
+- ``we_rms_roll_accel_rad_s2``, ``we_rms_pitch_accel_rad_s2``: a_w of the roll (r_x) and pitch
+  (r_y) accelerations weighted by ISO 2631-1 We;
+- ``seat_vibration_total_m_s2``: the vibration total value ``sqrt(a_wz^2 + (0.63 a_wrx)^2 +
+  (0.40 a_wry)^2)`` of ISO 2631-1 (8.2.3) over the seat-surface axes the model has (vertical,
+  roll, pitch; multiplying factors of Table 1 for comfort). The chassis' longitudinal, lateral
+  and yaw motion are held in the model, so the x, y and r_z terms are 0 and the seat back and
+  the feet are not measured: it is the total over these three axes, not the overall value.
+
+The rotational axes are the chassis' (a rigid body turns alike at every point), at the seat.
+
 Plain numpy, no ROS import.
 """
 from __future__ import annotations
@@ -38,8 +56,9 @@ from typing import Any
 
 import numpy as np
 
-from .iso2631 import wk_weighted
-from .run_data import FLAG_END_STOP, RunData
+from .iso2631 import (SEAT_PITCH_FACTOR_M_RAD, SEAT_ROLL_FACTOR_M_RAD, SEAT_VERTICAL_FACTOR, vibration_total_value,
+                      we_weighted, wk_weighted)
+from .run_data import FLAG_END_STOP, ChassisData, RunData
 
 STEP_DETECTION_THRESHOLD_M = 1e-4
 #: ``final_deflection_m`` is the mean deflection over this last part of the run (or window) [s].
@@ -251,4 +270,85 @@ def compute_kpis(run: RunData, *, step_time_s: float | None = None, settling_fra
         mean_abs_actuator_power_w=float(np.mean(np.abs(power))),
         mean_actuator_power_w=float(np.mean(power)),
         final_deflection_m=float(np.mean(z_def[t >= t[-1] - FINAL_DEFLECTION_WINDOW_S])),
+    )
+
+
+@dataclass(frozen=True)
+class ChassisKpis:
+    """KPIs of a full-vehicle run's chassis (see the module docstring for the definitions)."""
+
+    label: str
+    duration_s: float
+    samples: int
+    rms_heave_accel_m_s2: float
+    rms_pitch_rate_rad_s: float
+    rms_pitch_rate_deg_s: float
+    rms_roll_rate_rad_s: float
+    rms_roll_rate_deg_s: float
+    peak_abs_heave_m: float
+    peak_abs_pitch_rad: float
+    peak_abs_roll_rad: float
+    rms_seat_accel_m_s2: float
+    wk_rms_seat_accel_m_s2: float
+    we_rms_roll_accel_rad_s2: float
+    we_rms_pitch_accel_rad_s2: float
+    seat_vibration_total_m_s2: float
+
+    def as_dict(self) -> dict[str, Any]:
+        """Field name to value."""
+        return asdict(self)
+
+
+def compute_chassis_kpis(chassis: ChassisData, label: str = "", *, window_s: Window | None = None) -> ChassisKpis:
+    """The chassis KPIs of a full-vehicle run, or of the part of it in a time window.
+
+    As for :func:`compute_kpis`, the weighted accelerations (Wk, We) are filtered over the
+    whole run (resampled onto the median spacing) and their RMS taken over the window; runs
+    sampled at or below 200 Hz get NaN for them.
+
+    Raises
+    ------
+    ValueError
+        Fewer than 2 samples in the run or the window, or an invalid window.
+    """
+    t_run = chassis.time_s
+    if t_run.size < 2:
+        raise ValueError(f"{chassis.topic}: {t_run.size} chassis samples; at least 2 needed")
+    dt = chassis.sample_time_s
+    tolerance = 0.01 * dt
+    keep = window_mask(t_run, window_s, tolerance)
+    if np.count_nonzero(keep) < 2:
+        raise ValueError(f"{chassis.topic}: window {window_s} s holds {np.count_nonzero(keep)} samples of the run "
+                         f"[{t_run[0]:.3f}, {t_run[-1]:.3f}] s; at least 2 needed")
+    uniform_t = np.arange(t_run[0], t_run[-1] + 0.5 * dt, dt)
+    in_window = window_mask(uniform_t, window_s, tolerance)
+
+    def weighted_rms(weighting: Any, values: np.ndarray) -> float:
+        if not 1.0 / dt > 200.0:
+            return float("nan")
+        return rms(weighting(np.interp(uniform_t, t_run, values), 1.0 / dt)[in_window])
+
+    a_wz = weighted_rms(wk_weighted, chassis.seat_accel_m_s2)
+    a_wrx = weighted_rms(we_weighted, chassis.roll_accel_rad_s2)
+    a_wry = weighted_rms(we_weighted, chassis.pitch_accel_rad_s2)
+    t = t_run[keep]
+    pitch_rate, roll_rate = rms(chassis.pitch_rate_rad_s[keep]), rms(chassis.roll_rate_rad_s[keep])
+    return ChassisKpis(
+        label=label,
+        duration_s=float(t[-1] - t[0]),
+        samples=int(t.size),
+        rms_heave_accel_m_s2=rms(chassis.heave_accel_m_s2[keep]),
+        rms_pitch_rate_rad_s=pitch_rate,
+        rms_pitch_rate_deg_s=math.degrees(pitch_rate),
+        rms_roll_rate_rad_s=roll_rate,
+        rms_roll_rate_deg_s=math.degrees(roll_rate),
+        peak_abs_heave_m=float(np.max(np.abs(chassis.heave_m[keep]))),
+        peak_abs_pitch_rad=float(np.max(np.abs(chassis.pitch_rad[keep]))),
+        peak_abs_roll_rad=float(np.max(np.abs(chassis.roll_rad[keep]))),
+        rms_seat_accel_m_s2=rms(chassis.seat_accel_m_s2[keep]),
+        wk_rms_seat_accel_m_s2=a_wz,
+        we_rms_roll_accel_rad_s2=a_wrx,
+        we_rms_pitch_accel_rad_s2=a_wry,
+        seat_vibration_total_m_s2=vibration_total_value((SEAT_VERTICAL_FACTOR, a_wz), (SEAT_ROLL_FACTOR_M_RAD, a_wrx),
+                                                        (SEAT_PITCH_FACTOR_M_RAD, a_wry)),
     )

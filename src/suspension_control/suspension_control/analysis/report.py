@@ -4,6 +4,11 @@
 KPIs, writes ``kpis.csv``, ``kpis.md``, ``integrity.csv``, the figures and ``report.md``
 into one folder and returns the KPIs and the integrity of each run. Every file is written
 to a temporary name and renamed, so a failed write never leaves half a file.
+
+:func:`analyze_full_vehicle_bags` does the same for full-vehicle runs: the chassis KPIs
+(``chassis_kpis.csv``, ``chassis_kpis.md``), each corner's quarter-car KPIs
+(``corner_kpis.csv``, ``corner_kpis.md``), the integrity of the chassis and of each corner
+(``integrity.csv``), the figures (:func:`.figures.full_vehicle_figures`) and ``report.md``.
 """
 from __future__ import annotations
 
@@ -11,15 +16,15 @@ import csv
 import io
 import math
 import warnings
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Sequence
 
 from suspension_core.cli import write_text_atomically
 
-from .integrity import RunIntegrity, check_integrity
-from .kpis import RunKpis, Window, compute_kpis
-from .run_data import RunData, load_run
+from .integrity import RunIntegrity, check_integrity, check_streams, run_mode
+from .kpis import ChassisKpis, RunKpis, Window, compute_chassis_kpis, compute_kpis
+from .run_data import FullVehicleRun, RunData, is_full_vehicle_bag, load_full_vehicle_run, load_run
 
 # (field, column header, scale, format): the Markdown table shows friendlier units.
 COLUMNS = (
@@ -44,32 +49,47 @@ def _cell(value: float, scale: float, fmt: str) -> str:
     return "n/a" if not math.isfinite(value) else fmt.format(value * scale)
 
 
-def kpi_table_markdown(kpis: Sequence[RunKpis]) -> str:
-    """One row per run, one column per KPI (Markdown)."""
+#: The chassis KPIs' columns of the Markdown and terminal tables (as :data:`COLUMNS`).
+CHASSIS_COLUMNS = (
+    ("rms_heave_accel_m_s2", "RMS heave z'' [m/s²]", 1.0, "{:.3f}"),
+    ("rms_pitch_rate_deg_s", "RMS pitch rate [deg/s]", 1.0, "{:.3f}"),
+    ("rms_roll_rate_deg_s", "RMS roll rate [deg/s]", 1.0, "{:.3f}"),
+    ("peak_abs_heave_m", "peak |heave| [mm]", 1e3, "{:.1f}"),
+    ("peak_abs_pitch_rad", "peak |pitch| [deg]", math.degrees(1.0), "{:.3f}"),
+    ("peak_abs_roll_rad", "peak |roll| [deg]", math.degrees(1.0), "{:.3f}"),
+    ("wk_rms_seat_accel_m_s2", "seat a_w,z (Wk) [m/s²]", 1.0, "{:.3f}"),
+    ("we_rms_roll_accel_rad_s2", "a_w,rx (We) [rad/s²]", 1.0, "{:.3f}"),
+    ("we_rms_pitch_accel_rad_s2", "a_w,ry (We) [rad/s²]", 1.0, "{:.3f}"),
+    ("seat_vibration_total_m_s2", "seat a_v [m/s²]", 1.0, "{:.3f}"),
+)
+
+
+def kpi_table_markdown(kpis: Sequence[RunKpis | ChassisKpis], columns: Sequence[tuple] = COLUMNS) -> str:
+    """One row per run, one column per KPI (Markdown); ``columns`` :data:`CHASSIS_COLUMNS` for the chassis."""
     # A "|" inside a cell would end it: escape the |x| of the headers.
-    header = "| run | " + " | ".join(c[1].replace("|", "\\|") for c in COLUMNS) + " |"
-    rule = "|---|" + "---:|" * len(COLUMNS)
-    rows = ["| " + k.label + " | " + " | ".join(_cell(getattr(k, f), s, fmt) for f, _, s, fmt in COLUMNS) + " |"
+    header = "| run | " + " | ".join(c[1].replace("|", "\\|") for c in columns) + " |"
+    rule = "|---|" + "---:|" * len(columns)
+    rows = ["| " + k.label + " | " + " | ".join(_cell(getattr(k, f), s, fmt) for f, _, s, fmt in columns) + " |"
             for k in kpis]
     return "\n".join([header, rule, *rows]) + "\n"
 
 
-def kpi_table_csv(kpis: Sequence[RunKpis]) -> str:
-    """All KPI fields in SI units, one row per run (CSV)."""
-    names = [f.name for f in fields(RunKpis)]
+def kpi_table_csv(kpis: Sequence[RunKpis | ChassisKpis], *, corners: Sequence[str] | None = None) -> str:
+    """All KPI fields in SI units, one row per run (CSV); ``corners``: a first column naming each row's corner."""
+    names = [f.name for f in fields(type(kpis[0]) if kpis else RunKpis)]
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
-    writer.writerow(names)
-    for k in kpis:
-        writer.writerow([getattr(k, n) if not isinstance(getattr(k, n), float) else repr(getattr(k, n))
-                         for n in names])
+    writer.writerow(names if corners is None else ["corner", *names])
+    for index, k in enumerate(kpis):
+        row = [getattr(k, n) if not isinstance(getattr(k, n), float) else repr(getattr(k, n)) for n in names]
+        writer.writerow(row if corners is None else [corners[index], *row])
     return out.getvalue()
 
 
-def kpi_table_text(kpis: Sequence[RunKpis]) -> str:
+def kpi_table_text(kpis: Sequence[RunKpis | ChassisKpis], columns: Sequence[tuple] = COLUMNS) -> str:
     """A fixed-width table for a terminal (the main columns)."""
-    cols = [("run", None)] + [(c[1], c) for c in COLUMNS]
-    rows = [[k.label] + [_cell(getattr(k, c[0]), c[2], c[3]) for c in COLUMNS] for k in kpis]
+    cols = [("run", None)] + [(c[1], c) for c in columns]
+    rows = [[k.label] + [_cell(getattr(k, c[0]), c[2], c[3]) for c in columns] for k in kpis]
     widths = [max(len(name), *(len(r[i]) for r in rows)) for i, (name, _) in enumerate(cols)]
     lines = ["  ".join(name.ljust(w) for (name, _), w in zip(cols, widths))]
     lines += ["  ".join(cell.ljust(w) for cell, w in zip(r, widths)) for r in rows]
@@ -153,6 +173,15 @@ class AnalysisResult:
         return [c for c in self.integrity if not c.complete]
 
 
+def _unique_labels(runs: Sequence[RunData | FullVehicleRun], paths: Sequence[str | Path]) -> None:
+    # Two runs of one strategy: keep the labels apart by the file name.
+    used: set[str] = set()
+    for run, path in zip(runs, paths):
+        if run.label in used:
+            run.label = f"{run.label} ({Path(path).stem})"
+        used.add(run.label)
+
+
 def analyze_bags(paths: Sequence[str | Path], output_dir: str | Path, labels: Sequence[str] | None = None, *,
                  step_time_s: float | None = None, settling_fraction: float = 0.05,
                  figures: bool = True, window_s: Window | None = None,
@@ -179,6 +208,9 @@ def analyze_bags(paths: Sequence[str | Path], output_dir: str | Path, labels: Se
     used_labels: set[str] = set()
     for index, path in enumerate(paths):
         try:
+            if is_full_vehicle_bag(path):
+                raise ValueError(f"{path}: a full-vehicle run (ChassisState topic): analyse it with "
+                                 "analyze_full_vehicle_bags")
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # load_run keeps the notes in run.warnings
                 run = load_run(path, labels[index] if labels else None)
@@ -232,6 +264,160 @@ def _report_markdown(result: AnalysisResult) -> str:
     pngs = [p for p in result.files if p.suffix == ".png"]
     if pngs:
         lines += ["## Figures", ""] + [f"![{p.stem}]({p.name})" for p in pngs] + [""]
+    notes = [(run.label, w) for run in result.runs for w in run.warnings]
+    if notes or result.errors:
+        lines += ["## Problems", ""]
+        lines += [f"- {label}: {w}" for label, w in notes]
+        lines += [f"- not analysed: {e}" for e in result.errors]
+        lines.append("")
+    return "\n".join(lines)
+
+
+@dataclass
+class FullVehicleAnalysisResult:
+    """What :func:`analyze_full_vehicle_bags` produced.
+
+    ``corner_kpis[corner]`` lists the KPIs of that corner of each run, in the order of
+    ``runs``; ``integrity`` the checks of each run's chassis and corners (labelled
+    ``<run> chassis``, ``<run> front_left``, ...).
+    """
+
+    output_dir: Path
+    runs: list[FullVehicleRun] = field(default_factory=list)
+    chassis_kpis: list[ChassisKpis] = field(default_factory=list)
+    corner_kpis: dict[str, list[RunKpis]] = field(default_factory=dict)
+    errors: list[str] = field(default_factory=list)
+    files: list[Path] = field(default_factory=list)
+    window_s: Window | None = None
+    integrity: list[RunIntegrity] = field(default_factory=list)
+
+    @property
+    def incomplete(self) -> list[RunIntegrity]:
+        """The chassis or corner streams that do not hold the whole run (see :mod:`.integrity`)."""
+        return [c for c in self.integrity if not c.complete]
+
+
+def _full_vehicle_integrity(run: FullVehicleRun, expected_duration_s: float | None) -> list[RunIntegrity]:
+    chassis = run.chassis
+    modes = {run_mode(corner) for corner in run.corners.values()}
+    checks = [check_streams(chassis.recorded, mode=modes.pop() if len(modes) == 1 else "", path=run.path,
+                            label=f"{run.label} chassis", sample_time_s=chassis.sample_time_s,
+                            last_time_s=float(chassis.time_s[-1]) if chassis.time_s.size else float("nan"),
+                            expected_duration_s=expected_duration_s)]
+    for name, corner in run.corners.items():
+        check = check_integrity(corner, expected_duration_s=expected_duration_s)
+        checks.append(replace(check, label=f"{run.label} {name}"))
+    return checks
+
+
+def analyze_full_vehicle_bags(paths: Sequence[str | Path], output_dir: str | Path,
+                              labels: Sequence[str] | None = None, *, step_time_s: float | None = None,
+                              settling_fraction: float = 0.05, figures: bool = True, corner_figures: bool = True,
+                              window_s: Window | None = None,
+                              expected_duration_s: float | None = None) -> FullVehicleAnalysisResult:
+    """Analyze full-vehicle bags into ``output_dir`` (created), as :func:`analyze_bags` does quarter cars.
+
+    Writes ``chassis_kpis.csv`` and ``chassis_kpis.md`` (:class:`.kpis.ChassisKpis`, one row per
+    run), ``corner_kpis.csv`` (every corner of every run, a ``corner`` column first) and
+    ``corner_kpis.md`` (one table per corner), ``integrity.csv`` (the chassis and each corner
+    of each run), ``report.md``, and with ``figures`` ``chassis.png``, ``chassis_event.png``,
+    ``seat_accel.png`` and (``corner_figures``) each corner's quarter-car figures in
+    ``<corner>/``. ``step_time_s`` applies to every corner (by default each corner's road
+    event is detected from its own road height). A bag that cannot be read, or is not a
+    full-vehicle run, is reported in ``errors`` and skipped.
+
+    Raises
+    ------
+    OSError
+        When the output cannot be written (no half-written file is left).
+    """
+    output = Path(output_dir)
+    if labels is not None and len(labels) != len(paths):
+        raise ValueError(f"{len(labels)} labels for {len(paths)} bags")
+    result = FullVehicleAnalysisResult(output, window_s=window_s)
+    options = {"step_time_s": step_time_s, "settling_fraction": settling_fraction, "window_s": window_s}
+    loaded: list[tuple[FullVehicleRun, Path]] = []
+    for index, path in enumerate(paths):
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # the notes are in run.warnings
+                run = load_full_vehicle_run(path, labels[index] if labels else None)
+            for corner in run.corners.values():  # an unusable corner: the run is not analysed
+                compute_kpis(corner, **options)
+            compute_chassis_kpis(run.chassis, run.label, window_s=window_s)
+        except (OSError, ValueError, RuntimeError) as exc:
+            result.errors.append(f"{path}: {exc}" if str(path) not in str(exc) else str(exc))
+            continue
+        loaded.append((run, Path(path)))
+    _unique_labels([run for run, _ in loaded], [path for _, path in loaded])
+    for run, _ in loaded:
+        for corner in run.corners.values():
+            corner.label = run.label
+        result.runs.append(run)
+        result.chassis_kpis.append(compute_chassis_kpis(run.chassis, run.label, window_s=window_s))
+        for name, corner in run.corners.items():
+            result.corner_kpis.setdefault(name, []).append(compute_kpis(corner, **options))
+        result.integrity += _full_vehicle_integrity(run, expected_duration_s)
+    if not result.runs:
+        return result
+    output.mkdir(parents=True, exist_ok=True)
+    if figures:
+        from .figures import full_vehicle_figures  # matplotlib only when drawing
+
+        events = {name: kpis[0].step_time_s for name, kpis in result.corner_kpis.items()}
+        result.files += full_vehicle_figures(result.runs, output, event_times_s=events, corners=corner_figures)
+    corner_rows = [(name, k) for name, kpis in result.corner_kpis.items() for k in kpis]
+    corner_tables = "".join(f"### {name}\n\n{kpi_table_markdown(kpis)}\n" for name, kpis in result.corner_kpis.items())
+    for name, text in (("chassis_kpis.csv", kpi_table_csv(result.chassis_kpis)),
+                       ("chassis_kpis.md", kpi_table_markdown(result.chassis_kpis, CHASSIS_COLUMNS)),
+                       ("corner_kpis.csv", kpi_table_csv([k for _, k in corner_rows],
+                                                         corners=[n for n, _ in corner_rows])),
+                       ("corner_kpis.md", corner_tables),
+                       ("integrity.csv", integrity_table_csv(result.integrity)),
+                       ("report.md", _full_vehicle_report_markdown(result, corner_tables))):
+        write_text_atomically(output / name, text)
+        result.files.append(output / name)
+    return result
+
+
+def full_vehicle_tables_text(result: FullVehicleAnalysisResult) -> str:
+    """The chassis KPI table, then each corner's, for a terminal."""
+    parts = ["chassis:", kpi_table_text(result.chassis_kpis, CHASSIS_COLUMNS)]
+    for name, kpis in result.corner_kpis.items():
+        parts += ["", f"{name}:", kpi_table_text(kpis)]
+    return "\n".join(parts)
+
+
+def _full_vehicle_report_markdown(result: FullVehicleAnalysisResult, corner_tables: str) -> str:
+    lines = ["# Full-vehicle run comparison", ""]
+    lines.append("| run | file | strategy | corner controllers | backend | samples | duration [s] |")
+    lines.append("|---|---|---|---|---|---:|---:|")
+    for run, k in zip(result.runs, result.chassis_kpis):
+        controllers = ", ".join(dict.fromkeys(c.controller_file for c in run.corners.values() if c.controller_file))
+        lines.append(f"| {run.label} | {run.path.name} | {run.strategy or '-'} | {controllers or '-'} | "
+                     f"{run.backend or '-'} | {k.samples} | {k.duration_s:.3f} |")
+    lines += ["", "## Run integrity", ""]
+    if result.incomplete:
+        lines += [f"**{len(result.incomplete)} of {len(result.integrity)} streams incomplete: their KPIs are not "
+                  "those of the whole run.**", ""]
+    lines += [integrity_table_markdown(result.integrity),
+              "Counts: docs/recording-analysis.md (Run integrity); every field in integrity.csv.", ""]
+    window = ""
+    if result.window_s is not None and result.window_s != (None, None):
+        window = (f"Over the window {format_window(result.window_s)} of each run (weighted accelerations: "
+                  "weighted over the whole run, RMS over the window).\n\n")
+    lines += ["## Chassis KPIs", "", window + kpi_table_markdown(result.chassis_kpis, CHASSIS_COLUMNS),
+              "a_w,z: the seat's vertical acceleration weighted by ISO 2631-1 Wk; a_w,rx and a_w,ry: the roll and "
+              "pitch accelerations weighted by We; a_v = sqrt(a_w,z^2 + (0.63 a_w,rx)^2 + (0.40 a_w,ry)^2), the "
+              "vibration total value over these three seat axes (ISO 2631-1 Table 1 factors for comfort). "
+              "Definitions: docs/recording-analysis.md (Full-vehicle runs); every field in chassis_kpis.csv.", ""]
+    lines += ["## Corner KPIs", "", window + corner_tables.rstrip("\n"), "",
+              "Each corner as a quarter car (definitions: docs/recording-analysis.md); every field in "
+              "corner_kpis.csv.", ""]
+    pngs = [p for p in result.files if p.suffix == ".png"]
+    if pngs:
+        lines += ["## Figures", ""] + [f"![{p.relative_to(result.output_dir).with_suffix('')}]"
+                                       f"({p.relative_to(result.output_dir).as_posix()})" for p in pngs] + [""]
     notes = [(run.label, w) for run in result.runs for w in run.warnings]
     if notes or result.errors:
         lines += ["## Problems", ""]

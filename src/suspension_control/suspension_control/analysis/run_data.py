@@ -1,5 +1,11 @@
 """One run's signals, loaded from an MCAP bag (this project's recorder or rosbag2).
 
+A quarter-car bag (:func:`load_run`) holds one plant's measurements, commands and status; a
+full-vehicle bag (:func:`load_full_vehicle_run`, told apart by its ChassisState topic,
+:func:`is_full_vehicle_bag`) holds those of each corner under the corner's namespace
+(``/front_left/suspension/measurement``, ...) and the chassis' motion on
+``/suspension/chassis_state``: each corner loads as a quarter-car run.
+
 Topics are found by message type (``suspension_msgs/msg/PlantMeasurement``,
 ``ForceCommand``, ``ControllerStatus``), so bags with remapped topic names work; when a
 type appears on several topics the default name wins. The time axis is the measurement
@@ -22,6 +28,14 @@ from suspension_control.recording.reader import decode_columns
 MEASUREMENT_TYPE = "suspension_msgs/msg/PlantMeasurement"
 COMMAND_TYPE = "suspension_msgs/msg/ForceCommand"
 STATUS_TYPE = "suspension_msgs/msg/ControllerStatus"
+CHASSIS_TYPE = "suspension_msgs/msg/ChassisState"
+CHASSIS_TOPIC = "/suspension/chassis_state"
+#: Each corner's topics: ``/<corner>/`` + these (docs/full-vehicle.md; the controller's relative names).
+CORNER_TOPIC_SUFFIXES = {MEASUREMENT_TYPE: "suspension/measurement", COMMAND_TYPE: "suspension/force_command",
+                         STATUS_TYPE: "suspension/controller_status"}
+#: The float64 fields of ChassisState (src/suspension_msgs/msg/ChassisState.msg) kept per sample.
+CHASSIS_FIELDS = ("heave_m", "pitch_rad", "roll_rad", "heave_rate_m_s", "pitch_rate_rad_s", "roll_rate_rad_s",
+                  "heave_accel_m_s2", "pitch_accel_rad_s2", "roll_accel_rad_s2", "seat_accel_m_s2")
 DEFAULT_TOPICS = {MEASUREMENT_TYPE: "/suspension/measurement", COMMAND_TYPE: "/suspension/force_command",
                   STATUS_TYPE: "/suspension/controller_status"}
 # PlantMeasurement.FLAG_* (src/suspension_msgs/msg/PlantMeasurement.msg)
@@ -204,12 +218,7 @@ def load_run(path: str | Path, label: str | None = None, *, measurement_topic: s
         When it holds no decodable PlantMeasurement messages.
     """
     path = Path(path)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        bag = read_bag(path)
-    notes = [str(w.message) for w in caught]
-    for w in caught:
-        warnings.warn(str(w.message), w.category, stacklevel=2)
+    bag, notes = _read(path)
     m_topic = _topic_for(bag, MEASUREMENT_TYPE, measurement_topic)
     if m_topic is None:
         raise RunDataError(f"{path}: no {MEASUREMENT_TYPE} topic (topics: "
@@ -220,13 +229,55 @@ def load_run(path: str | Path, label: str | None = None, *, measurement_topic: s
     ignored = sorted(set(bag.topics) - used)
     if ignored:
         notes.append(f"topics not used by the analysis: {ignored}")
+    run = _run_from_bag(bag, m_topic, c_topic, s_topic, vectorized, notes)
+    run.label = label or run.strategy or path.stem
+    run.warnings = notes
+    return run
+
+
+def _read(path: Path) -> tuple[Bag, list[str]]:
+    """The bag and the reader's warnings as notes (warned again, for the caller's filters)."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        bag = read_bag(path)
+    for w in caught:
+        warnings.warn(str(w.message), w.category, stacklevel=3)
+    return bag, [str(w.message) for w in caught]
+
+
+def _tables(bag: Bag, topics: set[str], vectorized: bool,
+            notes: list[str]) -> tuple[dict[str, dict[str, np.ndarray] | None], MessageDecoder | None]:
+    """Each topic's columns all at once where its messages share one layout; a decoder for the others."""
     tables = {t: decode_columns(bag.topics[t], bag.streams[t]) if vectorized and t in bag.streams else None
-              for t in used}
+              for t in topics}
     # Topics without one fixed layout: their messages one by one (rosbags, imported only then).
-    pending = [t for t in used if tables[t] is None]
+    pending = [t for t in topics if tables[t] is None]
     decoder = MessageDecoder(bag.topics[t] for t in pending) if pending else None
     for topic, reason in (decoder.unsupported.items() if decoder is not None else ()):
         notes.append(f"topic {topic} cannot be decoded: {reason}")
+    return tables, decoder
+
+
+def _custom_data(bag: Bag) -> dict[str, str]:
+    return {str(k): str(v) for k, v in ((bag.rosbag2_metadata() or {}).get("custom_data") or {}).items()}
+
+
+def _crc(stream: object) -> np.ndarray:
+    """CRC-32 of each serialized message of a topic's stream."""
+    data, ends = memoryview(stream.data), stream.ends  # type: ignore[attr-defined]
+    return np.fromiter((zlib.crc32(data[start:end]) for start, end in zip((0, *ends[:-1]), ends)),
+                       dtype=np.uint32, count=len(ends))
+
+
+def _run_from_bag(bag: Bag, m_topic: str, c_topic: str | None, s_topic: str | None, vectorized: bool,
+                  notes: list[str]) -> RunData:
+    """One plant's run (a quarter car, or a corner of the full vehicle) from a bag read; no label yet.
+
+    The topics' messages are removed from ``bag.streams`` once decoded (their CDR is freed).
+    """
+    path = bag.path
+    used = {t for t in (m_topic, c_topic, s_topic) if t}
+    tables, decoder = _tables(bag, used, vectorized, notes)
 
     def can_decode(topic: str) -> bool:
         return tables.get(topic) is not None or (decoder is not None and decoder.can_decode(topic))
@@ -270,14 +321,11 @@ def load_run(path: str | Path, label: str | None = None, *, measurement_topic: s
     run = RunData(path, "", time_s[keep], sequence[keep], {k: v[keep] for k, v in signals.items()},
                   contact[keep], flags[keep], backend=measurements.string("header.frame_id", 0))
     stream = bag.streams.pop(m_topic)  # its CDR is freed once the CRCs are taken
-    data, ends = memoryview(stream.data), stream.ends
-    crc = np.fromiter((zlib.crc32(data[start:end]) for start, end in zip((0, *ends[:-1]), ends)),
-                      dtype=np.uint32, count=len(ends))
+    crc = _crc(stream)
     recorded = RecordedStreams(
         m_topic, sequence, flags, crc,
-        len(bag.topics[m_topic].offered_qos), bag_problems=list(bag.problems),
-        custom_data={str(k): str(v) for k, v in ((bag.rosbag2_metadata() or {}).get("custom_data") or {}).items()})
-    del measurements, data, stream, tables[m_topic]
+        len(bag.topics[m_topic].offered_qos), bag_problems=list(bag.problems), custom_data=_custom_data(bag))
+    del measurements, stream, tables[m_topic]
     run.recorded = recorded
     if command:
         recorded.command_topic = c_topic
@@ -294,9 +342,195 @@ def load_run(path: str | Path, label: str | None = None, *, measurement_topic: s
         if statuses.count:
             run.strategy = statuses.string("strategy", statuses.count - 1)
             run.controller_file = statuses.string("controller_file", statuses.count - 1)
-    run.label = label or run.strategy or path.stem
     run.warnings = notes
     return run
 
 
-__all__ = ["BagReadError", "RecordedStreams", "RunData", "RunDataError", "load_run"]
+@dataclass
+class ChassisData:
+    """The chassis' motion of a full-vehicle run (ChassisState), SI units, sorted by time.
+
+    ``signals`` holds :data:`CHASSIS_FIELDS` (also as attributes: ``chassis.pitch_rate_rad_s``).
+    """
+
+    topic: str
+    time_s: np.ndarray
+    sequence: np.ndarray
+    signals: dict[str, np.ndarray]
+    seat_from_front_axle_m: float
+    seat_left_of_centre_m: float
+    backend: str = ""
+    recorded: RecordedStreams | None = None
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        signals = self.__dict__.get("signals", {})
+        if name in signals:
+            return signals[name]
+        raise AttributeError(name)
+
+    @property
+    def sample_time_s(self) -> float:
+        """Median spacing of the samples [s]."""
+        return float(np.median(np.diff(self.time_s))) if self.time_s.size > 1 else float("nan")
+
+
+@dataclass
+class FullVehicleRun:
+    """A recorded full-vehicle run: each corner as a quarter-car run, and the chassis.
+
+    ``corners`` is keyed by corner name in the order of ``suspension_core.full_vehicle.CORNERS``;
+    each corner's :class:`RunData` carries the run's label, so that per-corner tables and
+    figures compare runs.
+    """
+
+    path: Path
+    label: str
+    corners: dict[str, RunData]
+    chassis: ChassisData
+    strategy: str = ""
+    warnings: list[str] = field(default_factory=list)
+
+    @property
+    def backend(self) -> str:
+        """The plant backend (the chassis' ``frame_id``)."""
+        return self.chassis.backend
+
+
+def bag_topic_types(path: str | Path) -> dict[str, str]:
+    """Topic name to message type of a bag, from its summary (quick); a bag without one is scanned.
+
+    Raises
+    ------
+    BagReadError
+        When the file cannot be read as MCAP.
+    """
+    path = Path(path)
+    try:
+        from mcap.reader import make_reader
+
+        with open(path, "rb") as handle:
+            summary = make_reader(handle).get_summary()
+        if summary is not None and summary.channels:
+            return {c.topic: (summary.schemas[c.schema_id].name if c.schema_id in summary.schemas else "")
+                    for c in summary.channels.values()}
+    except Exception:  # no summary, or a damaged one: the scan below reads what is there
+        pass
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # a damaged bag: its loading reports it
+        bag = read_bag(path, topics=())
+    return {name: info.type_name for name, info in bag.topics.items()}
+
+
+def is_full_vehicle_bag(path: str | Path) -> bool:
+    """True when the bag holds a ChassisState topic (a full-vehicle run), see :func:`bag_topic_types`."""
+    return CHASSIS_TYPE in bag_topic_types(path).values()
+
+
+def _corner_topic(bag: Bag, type_name: str, corner: str) -> str | None:
+    # The corner's own name first (/<corner>/suspension/...), else any topic of the type in its namespace.
+    default = f"/{corner}/{CORNER_TOPIC_SUFFIXES[type_name]}"
+    candidates = sorted(n for n, i in bag.topics.items() if i.type_name == type_name and n.startswith(f"/{corner}/"))
+    if default in candidates:
+        return default
+    return candidates[0] if candidates else None
+
+
+def _load_chassis(bag: Bag, topic: str, vectorized: bool, notes: list[str]) -> ChassisData:
+    tables, decoder = _tables(bag, {topic}, vectorized, notes)
+    if tables[topic] is None and (decoder is None or not decoder.can_decode(topic)):
+        raise RunDataError(f"{bag.path}: cannot decode {topic}: {decoder.unsupported.get(topic) if decoder else None}")
+    if not len(bag.streams.get(topic) or ()):
+        raise RunDataError(f"{bag.path}: topic {topic} has no messages")
+    columns = _Columns(bag, topic, tables[topic], decoder)
+    time_s = columns.stamps_s()
+    sequence = columns.array("sequence", np.uint64)
+    signals = {name: columns.array(name, float) for name in CHASSIS_FIELDS}
+    order = np.lexsort((sequence, time_s))
+    keep = order[np.concatenate([[True], np.diff(sequence[order]) != 0])] if order.size else order
+    if keep.size < order.size:
+        notes.append(f"{order.size - keep.size} duplicate chassis samples dropped")
+    last = columns.count - 1
+    chassis = ChassisData(topic, time_s[keep], sequence[keep], {k: v[keep] for k, v in signals.items()},
+                          float(columns.array("seat_from_front_axle_m", float)[last]),
+                          float(columns.array("seat_left_of_centre_m", float)[last]),
+                          backend=columns.string("header.frame_id", 0))
+    stream = bag.streams.pop(topic)
+    chassis.recorded = RecordedStreams(topic, sequence, np.zeros(sequence.shape, np.int64), _crc(stream),
+                                       len(bag.topics[topic].offered_qos), bag_problems=list(bag.problems),
+                                       custom_data=_custom_data(bag))
+    return chassis
+
+
+def load_full_vehicle_run(path: str | Path, label: str | None = None, *, vectorized: bool = True) -> FullVehicleRun:
+    """Load a full-vehicle run: the four corners (each as :func:`load_run` gives a quarter car) and the chassis.
+
+    Topics are found by type and namespace: a corner's are the PlantMeasurement, ForceCommand
+    and ControllerStatus topics under ``/<corner>/`` (``/<corner>/suspension/...`` first); the
+    chassis' is the ChassisState topic (``/suspension/chassis_state`` first). A ControllerStatus
+    topic outside the corners (a controller of the whole car) names the strategy; else the
+    corners' common strategy does (``a+b`` when they differ).
+
+    Parameters
+    ----------
+    path : str or Path
+    label : str, optional
+        Run name; by default the strategy, else the file stem.
+    vectorized : bool
+        As for :func:`load_run`.
+
+    Raises
+    ------
+    BagReadError
+        When the file is not a readable MCAP bag.
+    RunDataError
+        When it holds no ChassisState topic, or a corner has no PlantMeasurement topic or none
+        that can be decoded (the message names the file, the corner and the topic expected).
+    """
+    from suspension_core.full_vehicle import CORNERS
+
+    path = Path(path)
+    bag, notes = _read(path)
+    chassis_topics = sorted(n for n, i in bag.topics.items() if i.type_name == CHASSIS_TYPE)
+    if not chassis_topics:
+        raise RunDataError(f"{path}: no {CHASSIS_TYPE} topic: not a full-vehicle run")
+    chassis_topic = CHASSIS_TOPIC if CHASSIS_TOPIC in chassis_topics else chassis_topics[0]
+    corner_topics: dict[str, tuple[str, str | None, str | None]] = {}
+    for corner in CORNERS:
+        m_topic = _corner_topic(bag, MEASUREMENT_TYPE, corner)
+        if m_topic is None:
+            raise RunDataError(f"{path}: corner {corner}: no {MEASUREMENT_TYPE} topic "
+                               f"(expected /{corner}/{CORNER_TOPIC_SUFFIXES[MEASUREMENT_TYPE]})")
+        corner_topics[corner] = (m_topic, _corner_topic(bag, COMMAND_TYPE, corner),
+                                 _corner_topic(bag, STATUS_TYPE, corner))
+    used = {t for topics in corner_topics.values() for t in topics if t} | {chassis_topic}
+    whole_car_status = sorted(n for n, i in bag.topics.items() if i.type_name == STATUS_TYPE and n not in used)
+    if whole_car_status:
+        used.add(whole_car_status[0])
+    ignored = sorted(set(bag.topics) - used)
+    if ignored:
+        notes.append(f"topics not used by the analysis: {ignored}")
+    chassis = _load_chassis(bag, chassis_topic, vectorized, notes)
+    corners = {}
+    for corner, (m_topic, c_topic, s_topic) in corner_topics.items():
+        corner_notes: list[str] = []
+        corners[corner] = _run_from_bag(bag, m_topic, c_topic, s_topic, vectorized, corner_notes)
+        notes += [f"{corner}: {note}" for note in corner_notes]
+    strategy = ""
+    if whole_car_status:
+        statuses, decoder = _tables(bag, {whole_car_status[0]}, vectorized, notes)
+        if statuses[whole_car_status[0]] is not None or (decoder is not None and
+                                                          decoder.can_decode(whole_car_status[0])):
+            columns = _Columns(bag, whole_car_status[0], statuses[whole_car_status[0]], decoder)
+            if columns.count:
+                strategy = columns.string("strategy", columns.count - 1)
+    if not strategy:
+        strategy = "+".join(dict.fromkeys(r.strategy for r in corners.values() if r.strategy))
+    run = FullVehicleRun(path, label or strategy or path.stem, corners, chassis, strategy, notes)
+    for corner_run in corners.values():
+        corner_run.label = run.label
+        corner_run.warnings = []  # the run's notes hold them, named by corner
+    return run
+
+
+__all__ = ["BagReadError", "ChassisData", "FullVehicleRun", "RecordedStreams", "RunData", "RunDataError",
+           "bag_topic_types", "is_full_vehicle_bag", "load_full_vehicle_run", "load_run"]
