@@ -171,7 +171,7 @@ def serve_pinger(steps: int, physics: str, raw: bool, fresh: bool, clock: bool) 
     from rclpy.signals import SignalHandlerGuardCondition
     from rosgraph_msgs.msg import Clock
 
-    from quarter_car_sim.nodes.plant_node import CLOCK_QOS, SubscriptionWaiter
+    from quarter_car_sim.nodes.plant_graph import CLOCK_QOS, SubscriptionWaiter
     from suspension_msgs.msg import ForceCommand, PlantMeasurement
     from suspension_ros.qos import SAMPLE_QOS
 
@@ -182,7 +182,7 @@ def serve_pinger(steps: int, physics: str, raw: bool, fresh: bool, clock: bool) 
     sub = node.create_subscription(ForceCommand, COMMAND_TOPIC, lambda _: None, SAMPLE_QOS, raw=raw)
     decode = []
     if raw:
-        from quarter_car_sim.nodes.plant_node import decode_command
+        from quarter_car_sim.nodes.plant_graph import decode_command
         decode = [decode_command]
     waiter = SubscriptionWaiter(node, sub, SignalHandlerGuardCondition(node.context), *decode)
     step = None

@@ -22,10 +22,12 @@ setup(
     entry_points={
         "console_scripts": [
             "plant_node = quarter_car_sim.nodes.plant_node:main",
+            "vehicle_plant_node = quarter_car_sim.nodes.vehicle_plant_node:main",
         ],
         # Node classes a composed graph can hold (suspension_ros.composition).
         "suspension_components": [
             "plant_node = quarter_car_sim.nodes.plant_node:PlantNode",
+            "vehicle_plant_node = quarter_car_sim.nodes.vehicle_plant_node:VehiclePlantNode",
         ],
     },
 )

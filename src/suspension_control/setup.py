@@ -19,6 +19,7 @@ setup(
     entry_points={
         "console_scripts": [
             "controller_node = suspension_control.nodes.controller_node:main",
+            "modal_skyhook_node = suspension_control.nodes.modal_skyhook_node:main",
             "recorder = suspension_control.nodes.recorder_node:main",
             "replay = suspension_control.nodes.replay_node:main",
             "analyze = suspension_control.cli.analyze:main",
@@ -32,6 +33,7 @@ setup(
         # Node classes a composed graph can hold (suspension_ros.composition).
         "suspension_components": [
             "controller_node = suspension_control.nodes.controller_node:ControllerNode",
+            "modal_skyhook_node = suspension_control.nodes.modal_skyhook_node:ModalSkyhookNode",
             "recorder = suspension_control.nodes.recorder_node:RecorderNode",
         ],
     },

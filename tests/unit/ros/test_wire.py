@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import importlib
 import math
-from types import SimpleNamespace
+from types import MethodType, SimpleNamespace
 
 import numpy as np
 import pytest
@@ -96,7 +96,7 @@ def _measurement(frame_id: str = "mujoco", k: int = 1234567) -> "msgs.PlantMeasu
 
 @pytest.mark.parametrize("frame_id", ["mujoco", "two_dof", ""])
 def test_the_plant_publishes_rclpys_measurement_and_clock(frame_id: str) -> None:
-    from quarter_car_sim.nodes import plant_node
+    from quarter_car_sim.nodes import plant_graph, plant_node
 
     expected = _measurement(frame_id)
     published: list[bytes] = []
@@ -107,6 +107,8 @@ def test_the_plant_publishes_rclpys_measurement_and_clock(frame_id: str) -> None
         _meas_pub=SimpleNamespace(publish=published.append), _frame_id=encoded, _frame_id_length=len(encoded) + 1,
         _pack_measurement=message_struct(msgs.PlantMeasurement, {"header.frame_id": len(encoded)})[0].pack,
         _travel_m=(expected.travel_min_m, expected.travel_max_m))
+    for method in ("_measurement_bytes", "_publish_clock"):  # what PlantNode.publish calls of its base
+        setattr(node, method, MethodType(getattr(plant_graph.PlantGraph, method), node))
     state = PlantState(0.0, expected.deflection_m, expected.deflection_rate_m_s, expected.sprung_accel_m_s2,
                        expected.sprung_height_m, expected.unsprung_height_m, expected.road_height_m,
                        expected.tire_force_n, True, True)
@@ -141,13 +143,13 @@ def test_the_controller_publishes_rclpys_command(weights: list[float]) -> None:
 
 @pytest.mark.parametrize("frame_id", ["", "x", "controller-with-a-frame"])
 def test_the_plant_decodes_any_command(frame_id: str) -> None:
-    from quarter_car_sim.nodes import plant_node
+    from quarter_car_sim.nodes import plant_graph
 
     command = msgs.ForceCommand(measurement_sequence=77, force_n=12.5, vertex_weights=[0.5, 0.5])
     command.header.frame_id = frame_id
-    decoded = plant_node.decode_command(serialize(command))
+    decoded = plant_graph.decode_command(serialize(command))
     assert (decoded.measurement_sequence, decoded.force_n) == (77, 12.5)
-    assert plant_node.decode_command(command) is command  # a message is taken as it is
+    assert plant_graph.decode_command(command) is command  # a message is taken as it is
 
 
 @pytest.mark.parametrize("frame_id", ["mujoco", "two_dof", ""])
