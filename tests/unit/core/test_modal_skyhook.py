@@ -170,7 +170,7 @@ def test_the_closed_loop_is_stable_and_damps_pitch_and_roll_more_than_passive(ca
 def test_bad_fields_are_refused_in_one_line_naming_file_and_field(tmp_path, field, value, problem):
     text = SHIPPED.read_text().replace("vehicle_file: config/", f"vehicle_file: {REPO}/config/")
     lines = [line for line in text.splitlines() if not line.lstrip().startswith(f"{field}:")]
-    lines.insert(1, f"  {field}: {value}")
+    lines.insert(lines.index("modal_skyhook:") + 1, f"  {field}: {value}")
     path = tmp_path / "modal.yaml"
     path.write_text("\n".join(lines) + "\n")
     with pytest.raises(ConfigError) as caught:
