@@ -22,6 +22,7 @@ demo:
     wait_for_subscribers: 2   # per corner's measurement topic: its controller (or the modal node) and the recorder
     overrides:
       recorder_window_steps: 500
+      wait_for_chassis_subscribers: 1   # the recorder
   # The namespace each corner's controller_node starts in (-r __ns:=...); the plant's
   # corner_namespaces must list the same, in this order (checked before any process starts).
   corners:
