@@ -64,7 +64,8 @@ def critical_damping(vehicle: FullVehicleParameters) -> dict[str, float]:
     springs = [(vehicle.corner_position_m(c.name), c.spring_stiffness_n_m) for c in vehicle.corners]
     heave = sum(k for _, k in springs)
     pitch = sum(k * x * x for (x, _), k in springs)
-    roll = sum(k * y * y for (_, y), k in springs) + vehicle.front_anti_roll_bar_n_m_rad + vehicle.rear_anti_roll_bar_n_m_rad
+    bars = vehicle.front_anti_roll_bar_n_m_rad + vehicle.rear_anti_roll_bar_n_m_rad
+    roll = sum(k * y * y for (_, y), k in springs) + bars
     masses = (vehicle.sprung_mass_kg, vehicle.pitch_inertia_kg_m2, vehicle.roll_inertia_kg_m2)
     return {name: 2.0 * float(np.sqrt(k * m)) for name, k, m in zip(GAINS, (heave, pitch, roll), masses)}
 
@@ -118,7 +119,8 @@ def metrics(run: dict[str, np.ndarray]) -> dict[str, float]:
 def objective(m: dict[str, float], passive: dict[str, float], bump_force_peak_n: float) -> float:
     """J (module docstring) plus :data:`PENALTY` times each constraint's relative excess (0 when met)."""
     excess = (max(0.0, m["deflection_rms_m"] / (DEFLECTION_RATIO * passive["deflection_rms_m"]) - 1.0)
-              + max(0.0, m["force_rms_n"] / (FORCE_LIMIT_N / 3) - 1.0) + max(0.0, bump_force_peak_n / FORCE_LIMIT_N - 1.0))
+              + max(0.0, m["force_rms_n"] / (FORCE_LIMIT_N / 3) - 1.0)
+              + max(0.0, bump_force_peak_n / FORCE_LIMIT_N - 1.0))
     return (m["a_w_seat_m_s2"] / passive["a_w_seat_m_s2"] + m["pitch_rate_rms_rad_s"] / passive["pitch_rate_rms_rad_s"]
             + m["roll_rate_rms_rad_s"] / passive["roll_rate_rms_rad_s"] + PENALTY * excess)
 

@@ -30,7 +30,8 @@ ISO 8855 as :mod:`suspension_core.seven_dof`: an upward force ahead of the centr
 lifts the nose, pitch > 0 is nose down; on the left it raises the left side, roll > 0). Four
 forces, three modal forces: the minimum-norm solution ``D = A^T (A A^T)^-1`` (the
 pseudo-inverse) gives them with no warp (the fourth, diagonal pattern
-``(t_r, -t_r, -t_f, t_f)``, which moves the chassis not at all). ``A D = I`` is checked when the law is built. A pure heave
+``(t_r, -t_r, -t_f, t_f)``, which moves the chassis not at all). ``A D = I`` is checked when
+the law is built. A pure heave
 force is then shared in proportion to the corners' static loads (front and rear by the lever
 rule, ``u_front / u_rear = b / a``), a pure roll moment left against right.
 
@@ -166,7 +167,8 @@ def distribution_matrix(vehicle: FullVehicleParameters) -> np.ndarray:
     d = a.T @ np.linalg.inv(a @ a.T)
     error = float(np.max(np.abs(a @ d - np.eye(3))))
     if not error <= DISTRIBUTION_TOLERANCE:
-        raise ValueError(f"{vehicle.name}: the corner forces cannot reproduce the modal forces (|A D - I| = {error:.3g})")
+        raise ValueError(f"{vehicle.name}: the corner forces cannot reproduce the modal forces "
+                         f"(|A D - I| = {error:.3g})")
     return d
 
 
@@ -289,7 +291,8 @@ def modal_skyhook_loop(vehicle: FullVehicleParameters, parameters: ModalSkyhookP
     g = car.C[[output_index(f"deflection_{c}_m") for c in CORNERS]][:, :7]  # d = G q
     k_x = -p.passive_damping_n_s_m * g @ rates
     d = law.distribution
-    k_x -= p.pitch_damping_n_m_s_rad * np.outer(d[:, 1], rates[1]) + p.roll_damping_n_m_s_rad * np.outer(d[:, 2], rates[2])
+    k_x -= (p.pitch_damping_n_m_s_rad * np.outer(d[:, 1], rates[1])
+            + p.roll_damping_n_m_s_rad * np.outer(d[:, 2], rates[2]))
     k_v = -p.heave_damping_n_s_m * d[:, 0:1]
     b_r, b_u = car.B[:, :4], car.B[:, 4:]
     heave_accel = output_index("heave_accel_m_s2")
