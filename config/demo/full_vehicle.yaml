@@ -91,10 +91,12 @@ demo:
         rear_left: config/nodes/controller/full_vehicle/rear_lpv.yaml
         rear_right: config/nodes/controller/full_vehicle/rear_lpv.yaml
     - label: modal_skyhook    # heave, pitch and roll Skyhook forces distributed to the corners: one node
-      controller:
+      controller:               # (lockstep only: no pacing parameter)
         package: suspension_control
         executable: modal_skyhook_node
         params_file: config/nodes/controller/full_vehicle/modal_skyhook.yaml
+      plant_overrides:
+        wait_for_chassis_subscribers: 2   # the recorder and the modal node (its pitch and roll rates)
   # Vertex-controller files the corner params files name: synthesized from these designs if missing.
   controller_files:
     config/controllers/full_vehicle/front_lti_comfort.yaml: config/design/full_vehicle/front_lti_comfort.yaml

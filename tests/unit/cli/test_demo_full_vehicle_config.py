@@ -51,6 +51,9 @@ def test_corner_runs_start_one_controller_per_corner_in_its_namespace(tmp_path: 
     # The vehicle's node: one controller, in the root namespace.
     modal, = groups[0].specs[3].controllers
     assert (modal.executable, modal.namespace) == ("modal_skyhook_node", None)
+    assert not any(arg.startswith("mode:=") for arg in modal.argv())     # lockstep only: no pacing parameter
+    assert "wait_for_chassis_subscribers:=2" in groups[0].specs[3].plant.argv()   # it reads the chassis state
+    assert "wait_for_chassis_subscribers:=1" in lpv.plant.argv()                  # the recorder alone
     # Each scenario its own folder; the ISO road's duration from the demo file, the bump's its own.
     assert lpv.bag_path == tmp_path / "out" / "speed_bump" / "runs" / "lpv.mcap"
     assert "duration_s:=6.0" in groups[1].specs[0].plant.argv()

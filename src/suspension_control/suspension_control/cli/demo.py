@@ -74,7 +74,12 @@ def load_demo_config(path: Path) -> dict[str, Any]:
     - ``controller_params: FILE``: one ``controller_node`` in the root namespace (the quarter car);
     - ``corner_params: {front_left: FILE, ...}``: one ``controller_node`` per corner of the
       full vehicle, each in its corner's namespace (``demo.corners``), all four corners given;
-    - ``controller: {package, executable, params_file}``: one node for the whole vehicle.
+    - ``controller: {package, executable, params_file}``: one node for the whole vehicle
+      (``pacing_parameter``: the parameter it takes the pacing in, if it has one;
+      ``overrides``: parameters set on top of its params file).
+
+    A run's ``plant_overrides`` are plant parameters for that run only (the vehicle's node
+    subscribes to the chassis state too: the plant waits for it there).
 
     Input paths (scenarios, params files, designs) are resolved by the one path policy
     (:func:`suspension_core.paths.resolve_path`: the demo file's folder, the current
@@ -131,6 +136,8 @@ def load_demo_config(path: Path) -> dict[str, Any]:
                     raise ConfigError(path, f"{where}.controller.{key}", "expected a name")
             node["params_file"] = _input_file(_require(node, "params_file", path, f"{where}.controller"), path,
                                               f"{where}.controller.params_file")
+        if not isinstance(run.get("plant_overrides") or {}, dict):
+            raise ConfigError(path, f"{where}.plant_overrides", "expected a mapping parameter: value")
     if any("corner_params" in run for run in demo["runs"]):
         demo["corners"] = _corner_namespaces(demo, path)
     demo["controller_files"] = {target: _input_file(design, path, f"demo.controller_files.{target}")
@@ -289,7 +296,8 @@ def _run_spec(demo: dict[str, Any], run: dict[str, Any], scenario: dict[str, Any
     if scenario["duration_s"]:
         plant_params[names.get("plant_duration", "duration_s")] = scenario["duration_s"]
     plant = NodeSpec(plant_cfg.get("package", "quarter_car_sim"), plant_cfg.get("executable", "plant_node"),
-                     plant_cfg["params_file"], {**plant_params, **(plant_cfg.get("overrides") or {})})
+                     plant_cfg["params_file"], {**plant_params, **(plant_cfg.get("overrides") or {}),
+                                                **(run.get("plant_overrides") or {})})
     pace = {names["controller_pacing"]: pacing}
     if "controller_params" in run:
         controllers = [NodeSpec("suspension_control", "controller_node", run["controller_params"], dict(pace))]
@@ -298,6 +306,7 @@ def _run_spec(demo: dict[str, Any], run: dict[str, Any], scenario: dict[str, Any
                                 namespace=demo["corners"][corner]) for corner in CORNERS]
     else:
         node = run["controller"]
+        pace = {node["pacing_parameter"]: pacing} if node.get("pacing_parameter") else {}
         controllers = [NodeSpec(node["package"], node["executable"], node["params_file"],
                                 {**pace, **(node.get("overrides") or {})})]
     rec_cfg = demo["recorder"]
