@@ -53,13 +53,9 @@ def _left_step_scenario(tmp_path: Path, duration_s: float) -> Path:
 
 
 def _recorder_argv(bag: Path) -> list[str]:
-    topics = [CHASSIS] + [t for c in CORNERS for t in (_measurement(c), _command(c))]
-    types = ["suspension_msgs/msg/ChassisState"] + ["suspension_msgs/msg/PlantMeasurement",
-                                                    "suspension_msgs/msg/ForceCommand"] * len(CORNERS)
     return ["ros2", "run", "suspension_control", "recorder", "--ros-args",
-            "--params-file", str(REPO / "config" / "nodes" / "recording" / "recorder.yaml"),
-            "-p", f"output_path:={bag}", "-p", "stop_after_idle_s:=1.0",
-            "-p", f"topics:={topics}".replace("'", '"'), "-p", f"types:={types}".replace("'", '"')]
+            "--params-file", str(REPO / "config" / "nodes" / "recording" / "vehicle_recorder.yaml"),
+            "-p", f"output_path:={bag}", "-p", "stop_after_idle_s:=1.0"]
 
 
 def _controller_argv(namespace: str) -> list[str]:
