@@ -184,6 +184,30 @@ def window_mask(time_s: np.ndarray, window_s: Window | None, tolerance_s: float 
     return mask
 
 
+def _window_samples(time_s: np.ndarray, dt: float, window_s: Window | None, name: str) -> tuple[np.ndarray, float]:
+    """The mask of the samples in the window, and the tolerance of its ends (ValueError: fewer than 2)."""
+    if time_s.size < 2:
+        raise ValueError(f"{name}: run has {time_s.size} samples; at least 2 needed")
+    tolerance = 0.01 * dt  # sample times from integer-nanosecond stamps, grid from a median spacing
+    keep = window_mask(time_s, window_s, tolerance)
+    if np.count_nonzero(keep) < 2:
+        raise ValueError(f"{name}: window {window_s} s holds {np.count_nonzero(keep)} samples of the run "
+                         f"[{time_s[0]:.3f}, {time_s[-1]:.3f}] s; at least 2 needed")
+    return keep, tolerance
+
+
+def _weighted_rms(weighting: Any, time_s: np.ndarray, values: np.ndarray, dt: float, window_s: Window | None,
+                  tolerance: float) -> float:
+    """RMS over the window of ``values`` weighted (Wk, We) over the whole run; NaN at or below 200 Hz."""
+    # The weightings need uniform samples: resample onto the median spacing (lockstep runs already are),
+    # weight the whole run, then take the window.
+    if not 1.0 / dt > 200.0:
+        return float("nan")
+    uniform_t = np.arange(time_s[0], time_s[-1] + 0.5 * dt, dt)
+    weighted = weighting(np.interp(uniform_t, time_s, values), 1.0 / dt)
+    return rms(weighted[window_mask(uniform_t, window_s, tolerance)])
+
+
 def compute_kpis(run: RunData, *, step_time_s: float | None = None, settling_fraction: float = 0.05,
                  final_window_s: float = 0.5, window_s: Window | None = None) -> RunKpis:
     """All KPIs of ``run`` (see the module docstring), or of the part of it in a time window.
@@ -207,14 +231,8 @@ def compute_kpis(run: RunData, *, step_time_s: float | None = None, settling_fra
         Fewer than 2 samples in the run or the window, or an invalid window.
     """
     t_run = run.time_s
-    if t_run.size < 2:
-        raise ValueError(f"{run.path}: run has {t_run.size} samples; at least 2 needed")
     dt = run.sample_time_s
-    tolerance = 0.01 * dt  # sample times from integer-nanosecond stamps, grid from a median spacing
-    keep = window_mask(t_run, window_s, tolerance)
-    if np.count_nonzero(keep) < 2:
-        raise ValueError(f"{run.path}: window {window_s} s holds {np.count_nonzero(keep)} samples of the run "
-                         f"[{t_run[0]:.3f}, {t_run[-1]:.3f}] s; at least 2 needed")
+    keep, tolerance = _window_samples(t_run, dt, window_s, str(run.path))
     step = detect_step_time(t_run, run.road_height_m) if step_time_s is None else float(step_time_s)
     # References from the whole run: the static tire load before the step, z_s(0).
     before = t_run < step if math.isfinite(step) else np.ones(t_run.shape, bool)
@@ -223,14 +241,7 @@ def compute_kpis(run: RunData, *, step_time_s: float | None = None, settling_fra
     if static_load <= 0:
         static_load = float("nan")
     z_s0 = float(run.sprung_height_m[0])
-    # Wk needs uniform samples: resample onto the median spacing (lockstep runs already are),
-    # weight the whole run, then take the window.
-    uniform_t = np.arange(t_run[0], t_run[-1] + 0.5 * dt, dt)
-    if 1.0 / dt > 200.0:
-        weighted = wk_weighted(np.interp(uniform_t, t_run, run.sprung_accel_m_s2), 1.0 / dt)
-        a_w = rms(weighted[window_mask(uniform_t, window_s, tolerance)])
-    else:
-        a_w = float("nan")
+    a_w = _weighted_rms(wk_weighted, t_run, run.sprung_accel_m_s2, dt, window_s, tolerance)
 
     t = t_run[keep]
     accel = run.sprung_accel_m_s2[keep]
@@ -312,25 +323,11 @@ def compute_chassis_kpis(chassis: ChassisData, label: str = "", *, window_s: Win
         Fewer than 2 samples in the run or the window, or an invalid window.
     """
     t_run = chassis.time_s
-    if t_run.size < 2:
-        raise ValueError(f"{chassis.topic}: {t_run.size} chassis samples; at least 2 needed")
     dt = chassis.sample_time_s
-    tolerance = 0.01 * dt
-    keep = window_mask(t_run, window_s, tolerance)
-    if np.count_nonzero(keep) < 2:
-        raise ValueError(f"{chassis.topic}: window {window_s} s holds {np.count_nonzero(keep)} samples of the run "
-                         f"[{t_run[0]:.3f}, {t_run[-1]:.3f}] s; at least 2 needed")
-    uniform_t = np.arange(t_run[0], t_run[-1] + 0.5 * dt, dt)
-    in_window = window_mask(uniform_t, window_s, tolerance)
-
-    def weighted_rms(weighting: Any, values: np.ndarray) -> float:
-        if not 1.0 / dt > 200.0:
-            return float("nan")
-        return rms(weighting(np.interp(uniform_t, t_run, values), 1.0 / dt)[in_window])
-
-    a_wz = weighted_rms(wk_weighted, chassis.seat_accel_m_s2)
-    a_wrx = weighted_rms(we_weighted, chassis.roll_accel_rad_s2)
-    a_wry = weighted_rms(we_weighted, chassis.pitch_accel_rad_s2)
+    keep, tolerance = _window_samples(t_run, dt, window_s, chassis.topic)
+    a_wz = _weighted_rms(wk_weighted, t_run, chassis.seat_accel_m_s2, dt, window_s, tolerance)
+    a_wrx = _weighted_rms(we_weighted, t_run, chassis.roll_accel_rad_s2, dt, window_s, tolerance)
+    a_wry = _weighted_rms(we_weighted, t_run, chassis.pitch_accel_rad_s2, dt, window_s, tolerance)
     t = t_run[keep]
     pitch_rate, roll_rate = rms(chassis.pitch_rate_rad_s[keep]), rms(chassis.roll_rate_rad_s[keep])
     return ChassisKpis(

@@ -6,9 +6,9 @@ into one folder and returns the KPIs and the integrity of each run. Every file i
 to a temporary name and renamed, so a failed write never leaves half a file.
 
 :func:`analyze_full_vehicle_bags` does the same for full-vehicle runs: the chassis KPIs
-(``chassis_kpis.csv``, ``chassis_kpis.md``), each corner's quarter-car KPIs
-(``corner_kpis.csv``, ``corner_kpis.md``), the integrity of the chassis and of each corner
-(``integrity.csv``), the figures (:func:`.figures.full_vehicle_figures`) and ``report.md``.
+(``chassis_kpis.csv``), each corner's quarter-car KPIs (``corner_kpis.csv``), the integrity
+of the chassis and of each corner (``integrity.csv``), the figures
+(:func:`.figures.full_vehicle_figures`) and ``report.md`` with their tables.
 """
 from __future__ import annotations
 
@@ -317,12 +317,12 @@ def analyze_full_vehicle_bags(paths: Sequence[str | Path], output_dir: str | Pat
                               expected_duration_s: float | None = None) -> FullVehicleAnalysisResult:
     """Analyze full-vehicle bags into ``output_dir`` (created), as :func:`analyze_bags` does quarter cars.
 
-    Writes ``chassis_kpis.csv`` and ``chassis_kpis.md`` (:class:`.kpis.ChassisKpis`, one row per
-    run), ``corner_kpis.csv`` (every corner of every run, a ``corner`` column first) and
-    ``corner_kpis.md`` (one table per corner), ``integrity.csv`` (the chassis and each corner
-    of each run), ``report.md``, and with ``figures`` ``chassis.png``, ``chassis_event.png``,
-    ``seat_accel.png`` and (``corner_figures``) each corner's quarter-car figures in
-    ``<corner>/``. ``step_time_s`` applies to every corner (by default each corner's road
+    Writes ``chassis_kpis.csv`` (:class:`.kpis.ChassisKpis`, one row per run),
+    ``corner_kpis.csv`` (every corner of every run, a ``corner`` column first),
+    ``integrity.csv`` (the chassis and each corner of each run), ``report.md`` (the runs, the
+    integrity, the chassis KPI table and one KPI table per corner), and with ``figures``
+    ``chassis.png``, ``chassis_event.png``, ``seat_accel.png`` and (``corner_figures``) each
+    corner's quarter-car figures in ``<corner>/``. ``step_time_s`` applies to every corner (by default each corner's road
     event is detected from its own road height). A bag that cannot be read, or is not a
     full-vehicle run, is reported in ``errors`` and skipped.
 
@@ -369,10 +369,8 @@ def analyze_full_vehicle_bags(paths: Sequence[str | Path], output_dir: str | Pat
     corner_rows = [(name, k) for name, kpis in result.corner_kpis.items() for k in kpis]
     corner_tables = "".join(f"### {name}\n\n{kpi_table_markdown(kpis)}\n" for name, kpis in result.corner_kpis.items())
     for name, text in (("chassis_kpis.csv", kpi_table_csv(result.chassis_kpis)),
-                       ("chassis_kpis.md", kpi_table_markdown(result.chassis_kpis, CHASSIS_COLUMNS)),
                        ("corner_kpis.csv", kpi_table_csv([k for _, k in corner_rows],
                                                          corners=[n for n, _ in corner_rows])),
-                       ("corner_kpis.md", corner_tables),
                        ("integrity.csv", integrity_table_csv(result.integrity)),
                        ("report.md", _full_vehicle_report_markdown(result, corner_tables))):
         write_text_atomically(output / name, text)

@@ -81,8 +81,24 @@ class RecordedStreams:
     custom_data: dict[str, str] = field(default_factory=dict)
 
 
+class _Signals:
+    """``signals`` entries as attributes, and the median sample spacing of ``time_s``."""
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        signals = self.__dict__.get("signals", {})
+        if name in signals:
+            return signals[name]
+        raise AttributeError(name)
+
+    @property
+    def sample_time_s(self) -> float:
+        """Median spacing of the samples [s]."""
+        time_s = self.time_s  # type: ignore[attr-defined]
+        return float(np.median(np.diff(time_s))) if time_s.size > 1 else float("nan")
+
+
 @dataclass
-class RunData:
+class RunData(_Signals):
     """Signals of one recorded run, SI units, sorted by time.
 
     Measurement arrays share ``time_s``; command arrays share ``command_time_s``.
@@ -103,17 +119,6 @@ class RunData:
     backend: str = ""
     warnings: list[str] = field(default_factory=list)
     recorded: RecordedStreams | None = None
-
-    def __getattr__(self, name: str) -> np.ndarray:
-        signals = self.__dict__.get("signals", {})
-        if name in signals:
-            return signals[name]
-        raise AttributeError(name)
-
-    @property
-    def sample_time_s(self) -> float:
-        """Median spacing of the measurement samples [s]."""
-        return float(np.median(np.diff(self.time_s))) if self.time_s.size > 1 else float("nan")
 
     def rho_on_measurement_time(self) -> np.ndarray:
         """The commanded rho sampled at the measurement times (NaN where there is none)."""
@@ -347,7 +352,7 @@ def _run_from_bag(bag: Bag, m_topic: str, c_topic: str | None, s_topic: str | No
 
 
 @dataclass
-class ChassisData:
+class ChassisData(_Signals):
     """The chassis' motion of a full-vehicle run (ChassisState), SI units, sorted by time.
 
     ``signals`` holds :data:`CHASSIS_FIELDS` (also as attributes: ``chassis.pitch_rate_rad_s``).
@@ -361,17 +366,6 @@ class ChassisData:
     seat_left_of_centre_m: float
     backend: str = ""
     recorded: RecordedStreams | None = None
-
-    def __getattr__(self, name: str) -> np.ndarray:
-        signals = self.__dict__.get("signals", {})
-        if name in signals:
-            return signals[name]
-        raise AttributeError(name)
-
-    @property
-    def sample_time_s(self) -> float:
-        """Median spacing of the samples [s]."""
-        return float(np.median(np.diff(self.time_s))) if self.time_s.size > 1 else float("nan")
 
 
 @dataclass

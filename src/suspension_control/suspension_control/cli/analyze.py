@@ -1,5 +1,8 @@
 """``ros2 run suspension_control analyze a.mcap [b.mcap ...]``: compare recorded runs.
 
+Quarter-car bags, or full-vehicle bags (told apart by their ChassisState topic): then the
+chassis KPIs, each corner's KPIs and figures (chassis_kpis.csv, corner_kpis.csv, <corner>/).
+One comparison holds one kind: a quarter car and a full vehicle are refused together.
 Checks every run's integrity (sequence gaps, duplicates, backward jumps, lockstep
 timeouts, unanswered or repeated commands, foreign publishers), writes PNG figures,
 kpis.csv, kpis.md, integrity.csv and report.md into ``--output`` and prints the KPI and
@@ -101,6 +104,29 @@ def check_arguments(args: argparse.Namespace) -> None:
     check_output_dir(args.output)
 
 
+def full_vehicle_comparison(bags: Sequence[str]) -> bool:
+    """True when every bag is a full-vehicle run, False when none is (:class:`UsageError` for a mix).
+
+    A quarter car's KPIs are not those of a corner of the car (its own mass and no coupling
+    through the chassis), and it has no chassis to compare: the two kinds are not put side by side.
+    """
+    from suspension_control.analysis.run_data import is_full_vehicle_bag
+    from suspension_control.recording import BagReadError
+
+    kinds = []
+    for bag in bags:
+        try:
+            kinds.append(is_full_vehicle_bag(bag))
+        except BagReadError as exc:
+            raise UsageError(f"bag {bag}: {exc}") from None
+    if len(set(kinds)) > 1:
+        odd = next(bag for bag, kind in zip(bags, kinds) if kind != kinds[0])
+        first, second = ("full-vehicle", "quarter-car") if kinds[0] else ("quarter-car", "full-vehicle")
+        raise UsageError(f"bag {odd}: a {second} run cannot be compared with the {first} run of {bags[0]}; "
+                         "analyse each kind on its own")
+    return bool(kinds and kinds[0])
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit status."""
     args = build_parser().parse_args(argv)
@@ -108,18 +134,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     existed = output.exists()
     try:
         check_arguments(args)
+        full_vehicle = full_vehicle_comparison(args.bags)
     except UsageError as exc:
         print_error(PROG, exc)
+        if not existed and output.is_dir() and not any(output.iterdir()):
+            output.rmdir()  # created by the check, nothing written: leave no trace
         return EXIT_USAGE
     # Imported once the input is checked: --help and bad input answer without scipy and matplotlib.
-    from suspension_control.analysis.report import analyze_bags, integrity_table_text, kpi_table_text
+    from suspension_control.analysis.report import (analyze_bags, analyze_full_vehicle_bags, full_vehicle_tables_text,
+                                                    integrity_table_text, kpi_table_text)
 
+    analyze = analyze_full_vehicle_bags if full_vehicle else analyze_bags
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            result = analyze_bags(args.bags, output, args.labels, step_time_s=args.step_time,
-                                  settling_fraction=args.settling_fraction, figures=not args.no_figures,
-                                  window_s=args.window, expected_duration_s=args.expect_duration)
+            result = analyze(args.bags, output, args.labels, step_time_s=args.step_time,
+                             settling_fraction=args.settling_fraction, figures=not args.no_figures,
+                             window_s=args.window, expected_duration_s=args.expect_duration)
     except OSError as exc:  # the folder was writable at the check; a full disk, for example
         print_error(PROG, f"output folder {output}: cannot write {Path(exc.filename or output).name}: "
                           f"{exc.strerror or exc}")
@@ -136,7 +167,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             except OSError:
                 pass
         return EXIT_USAGE
-    print(kpi_table_text(result.kpis))
+    print(full_vehicle_tables_text(result) if full_vehicle else kpi_table_text(result.kpis))
     print("\nrun integrity:")
     print(integrity_table_text(result.integrity))
     print(f"\nreport: {result.output_dir / 'report.md'}")
