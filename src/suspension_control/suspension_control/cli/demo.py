@@ -401,14 +401,10 @@ def analyse(group: ScenarioRuns) -> None:
     """Analyse the runs of one scenario into ``<output>/report`` (RunError if a run is incomplete)."""
     bags = [str(spec.bag_path) for spec in group.specs]
     labels = [spec.label for spec in group.specs]
-    # ---- analysis call site -------------------------------------------------------------------
-    # `analyze` reads one corner of a bag: the root namespace's /suspension/measurement, or in a
-    # full-vehicle bag the first corner's (/front_left/suspension/measurement; the other corners
-    # and the chassis state are listed as not used). The full-vehicle analysis (per-corner KPIs,
-    # chassis, ISO 2631 axes) is switched in here, for the runs whose plant is the vehicle's.
+    # The one call site of the analysis. `analyze` tells a full-vehicle bag (a ChassisState topic)
+    # from a quarter car's: the four corners' KPIs, the chassis' and the ISO 2631 axes, or the one corner's.
     cmd = ["ros2", "run", "suspension_control", "analyze", *bags, "--labels", *labels,
            "--output", str(group.output_dir / "report")]
-    # --------------------------------------------------------------------------------------------
     duration = group.expected_duration_s
     if duration:  # a run that ended early is incomplete too
         cmd += ["--expect-duration", f"{duration:g}"]
