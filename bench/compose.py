@@ -41,7 +41,7 @@ CONTROLLER_PARAMS = "config/nodes/controller/lpv.yaml"
 RECORDER_PARAMS = "config/nodes/recording/recorder.yaml"
 
 
-def _load() -> str:
+def load_average() -> str:
     return " ".join(f"{x:.2f}" for x in os.getloadavg())
 
 
@@ -58,30 +58,30 @@ def _nodes(backend: str, duration_s: float, bag: Path | None) -> list[NodeSpec]:
 
 
 def _steps_per_s(output: str) -> float:
+    """From the plant's summary line (plant_node's or vehicle_plant_node's)."""
     match = re.search(r"plant_node: done: .* steps=(\d+) .* wall_s=([\d.]+)", output)
     if match is None:
         raise RuntimeError(f"no plant summary in:\n{output[-2000:]}")
     return int(match.group(1)) / float(match.group(2))
 
 
-def run_graph(backend: str, duration_s: float, composed: bool, record: bool, workdir: Path) -> float:
-    """One lockstep run; the plant's steps per second."""
-    bag = workdir / f"{backend}-{'c' if composed else 'p'}.mcap" if record else None
-    nodes = _nodes(backend, duration_s, bag)
+def run_nodes(nodes: list[NodeSpec], composed: bool, workdir: Path) -> float:
+    """One lockstep run of ``nodes`` (the plant first) as processes or composed; the plant's steps per second."""
     log = workdir / "log"
     log.mkdir(exist_ok=True)
     if composed:
         graph = ManagedProcess(compose_argv(nodes), log / "compose.log", None, "compose")
         try:
-            if graph.wait(timeout=600) != 0:
+            if graph.wait(timeout=900) != 0:
                 raise RuntimeError(graph.tail())
             return _steps_per_s(graph.output())
         finally:
             graph.stop()
-    others = [ManagedProcess(n.argv(), log / f"{n.executable}.log", None, n.executable) for n in nodes[1:]]
+    others = [ManagedProcess(n.argv(), log / f"{n.executable}-{i}.log", None, n.executable)
+              for i, n in enumerate(nodes[1:])]
     try:
         plant = ManagedProcess(nodes[0].argv(), log / "plant.log", None, "plant")
-        if plant.wait(timeout=600) != 0:
+        if plant.wait(timeout=900) != 0:
             raise RuntimeError(plant.tail())
         return _steps_per_s(plant.output())
     finally:
@@ -89,9 +89,15 @@ def run_graph(backend: str, duration_s: float, composed: bool, record: bool, wor
             proc.stop()
 
 
+def run_graph(backend: str, duration_s: float, composed: bool, record: bool, workdir: Path) -> float:
+    """One lockstep run; the plant's steps per second."""
+    bag = workdir / f"{backend}-{'c' if composed else 'p'}.mcap" if record else None
+    return run_nodes(_nodes(backend, duration_s, bag), composed, workdir)
+
+
 def bench_lockstep(rounds: int, duration_s: float, backends: list[str]) -> None:
     print(f"== lockstep: plant_node + controller_node (LPV), {duration_s:g} s simulated, {rounds} rounds "
-          f"interleaved; load {_load()}")
+          f"interleaved; load {load_average()}")
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         for backend in backends:
@@ -106,7 +112,7 @@ def bench_lockstep(rounds: int, duration_s: float, backends: list[str]) -> None:
                       f"   composed {c:8,.0f} steps/s ({min(rates[True]):,.0f}-{max(rates[True]):,.0f})"
                       f"   ratio {c / p:4.1f}x (target 4x)"
                       + ("; target 10,000 steps/s quiet" if backend == "two_dof" and not record else ""))
-    print(f"load after: {_load()}")
+    print(f"load after: {load_average()}")
 
 
 def demo_seconds(duration_s: float, composed: bool, only: str | None, output: Path) -> float:
@@ -125,7 +131,7 @@ def demo_seconds(duration_s: float, composed: bool, only: str | None, output: Pa
 
 def bench_demo(durations: list[float], full_demo_s: float) -> None:
     print(f"== demo time against simulated duration (demo --only lpv, MuJoCo, recorded and analysed); "
-          f"load {_load()}")
+          f"load {load_average()}")
     with tempfile.TemporaryDirectory() as tmp:
         fits = {}
         for composed in (False, True):
@@ -140,7 +146,7 @@ def bench_demo(durations: list[float], full_demo_s: float) -> None:
             fixed, slope = fits[False]
             print(f"whole demo (5 runs) composed at {full_demo_s:g} s simulated: {total:.1f} s (target 180 s); "
                   f"the processes' fit predicts {5 * (fixed + slope * full_demo_s):.0f} s")
-    print(f"load after: {_load()}")
+    print(f"load after: {load_average()}")
 
 
 def main() -> None:

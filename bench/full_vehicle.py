@@ -23,22 +23,18 @@ from __future__ import annotations
 
 import argparse
 import os
-import re
 import statistics
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-from suspension_control.experiment import ManagedProcess, NodeSpec, claim_domain_id, compose_argv
+from compose import load_average, run_nodes  # bench/compose.py: the graph runner and its figures
+from suspension_control.experiment import NodeSpec, claim_domain_id
 
 ROOT = Path(__file__).resolve().parents[1]
 CORNER_NAMESPACES = ("/front_left", "/front_right", "/rear_left", "/rear_right")
 QUARTER_PARAMS = {"passive": "config/nodes/controller/passive.yaml", "lpv": "config/nodes/controller/lpv.yaml"}
-
-
-def _load() -> str:
-    return " ".join(f"{x:.2f}" for x in os.getloadavg())
 
 
 def _corner_params(strategy: str, namespace: str) -> str:
@@ -58,36 +54,9 @@ def _nodes(vehicle: bool, strategy: str, duration_s: float) -> list[NodeSpec]:
     return nodes
 
 
-def _steps_per_s(output: str) -> float:
-    match = re.search(r"plant_node: done: .* steps=(\d+) .* wall_s=([\d.]+)", output)
-    if match is None:
-        raise RuntimeError(f"no plant summary in:\n{output[-2000:]}")
-    return int(match.group(1)) / float(match.group(2))
-
-
 def run_graph(vehicle: bool, strategy: str, duration_s: float, composed: bool, workdir: Path) -> float:
     """One lockstep run; the plant's steps per second."""
-    nodes = _nodes(vehicle, strategy, duration_s)
-    log = workdir / "log"
-    log.mkdir(exist_ok=True)
-    if composed:
-        graph = ManagedProcess(compose_argv(nodes), log / "compose.log", None, "compose")
-        try:
-            if graph.wait(timeout=900) != 0:
-                raise RuntimeError(graph.tail())
-            return _steps_per_s(graph.output())
-        finally:
-            graph.stop()
-    others = [ManagedProcess(n.argv(), log / f"{n.executable}-{i}.log", None, n.executable)
-              for i, n in enumerate(nodes[1:])]
-    try:
-        plant = ManagedProcess(nodes[0].argv(), log / "plant.log", None, "plant")
-        if plant.wait(timeout=900) != 0:
-            raise RuntimeError(plant.tail())
-        return _steps_per_s(plant.output())
-    finally:
-        for proc in others:
-            proc.stop()
+    return run_nodes(_nodes(vehicle, strategy, duration_s), composed, workdir)
 
 
 def bench_physics(duration_s: float) -> None:
@@ -120,7 +89,7 @@ def bench_physics(duration_s: float) -> None:
 
 def bench_lockstep(rounds: int, duration_s: float, strategy: str) -> None:
     print(f"== lockstep, MuJoCo, {strategy} controllers, {duration_s:g} s simulated, {rounds} rounds interleaved; "
-          f"load {_load()}")
+          f"load {load_average()}")
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         for composed in (False, True):
@@ -133,7 +102,7 @@ def bench_lockstep(rounds: int, duration_s: float, strategy: str) -> None:
             print(f"{what:<10s} quarter car (1 controller) {q:7,.0f} steps/s ({min(rates[False]):,.0f}-"
                   f"{max(rates[False]):,.0f})   full vehicle (4 controllers) {v:7,.0f} steps/s "
                   f"({min(rates[True]):,.0f}-{max(rates[True]):,.0f})   ratio {v / q:.2f}")
-    print(f"load after: {_load()}")
+    print(f"load after: {load_average()}")
 
 
 def main() -> None:
