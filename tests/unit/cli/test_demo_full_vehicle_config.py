@@ -103,7 +103,7 @@ def _missing_corner(demo: dict) -> None:
 
 
 def _missing_corner_file(demo: dict) -> None:
-    demo["runs"][2]["corner_params"]["rear_right"] = "config/nodes/controller/full_vehicle/rear_none.yaml"
+    demo["runs"][2]["corner_params"]["rear_right"] = "no_such_rear_params.yaml"
 
 
 @pytest.mark.parametrize("edit, field", [

@@ -311,7 +311,8 @@ def _run_spec(demo: dict[str, Any], run: dict[str, Any], scenario: dict[str, Any
                                 {**pace, **(node.get("overrides") or {})})]
     rec_cfg = demo["recorder"]
     recorder = NodeSpec(rec_cfg.get("package", "suspension_control"), rec_cfg.get("executable", "recorder"),
-                        rec_cfg["params_file"], {names["recorder_output"]: str(bag), **(rec_cfg.get("overrides") or {})})
+                        rec_cfg["params_file"],
+                        {names["recorder_output"]: str(bag), **(rec_cfg.get("overrides") or {})})
     return RunSpec(label, plant, controllers, recorder, bag, folder / "logs", composed=composed)
 
 
