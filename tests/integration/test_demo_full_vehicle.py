@@ -52,7 +52,7 @@ def _measurements(bag_path: Path) -> dict[str, list[bytes]]:
 def demo_runs(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subprocess.CompletedProcess]:
     tmp = tmp_path_factory.mktemp("full_vehicle_demo")
     out = tmp / "out"
-    result = _demo(_demo_file(tmp, ("passive", "lpv")), out)
+    result = _demo(_demo_file(tmp, ("passive", "lpv", "modal_skyhook")), out)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     return out / "speed_bump_10ms", result
 
@@ -60,18 +60,22 @@ def demo_runs(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subproces
 def test_every_corner_and_the_chassis_are_recorded_sample_for_sample(demo_runs) -> None:
     folder, result = demo_runs
     samples = round(DURATION_S * 1000) + 1
-    for label in ("passive", "lpv"):
+    for label in ("passive", "lpv", "modal_skyhook"):
         bag = read_bag(folder / "runs" / f"{label}.mcap")
         assert bag.complete, bag.problems
         for corner in CORNERS:
             for topic in ("measurement", "force_command"):   # lockstep: every sample answered
                 assert bag.topics[f"/{corner}/suspension/{topic}"].message_count == samples, (label, corner, topic)
-            assert bag.topics[f"/{corner}/suspension/controller_status"].message_count > 0, (label, corner)
         assert bag.topics["/suspension/chassis_state"].message_count == samples, label
-        # Each corner's controller ran in its namespace as its own process, and stopped cleanly.
+    for label in ("passive", "lpv"):
+        # Each corner's controller ran in its namespace as its own process and reported its status.
+        bag = read_bag(folder / "runs" / f"{label}.mcap")
         for corner in CORNERS:
+            assert bag.topics[f"/{corner}/suspension/controller_status"].message_count > 0, (label, corner)
             log = (folder / "logs" / f"{label}-controller-{corner}.log").read_text()
             assert f"[{corner}.controller_node]" in log, log[-2000:]
+    # The modal Skyhook: one node for the vehicle, answering the four corners.
+    assert (folder / "logs" / "modal_skyhook-controller.log").is_file()
     assert (folder / "report" / "report.md").is_file()
     assert "[speed_bump_10ms/lpv] simulated" in result.stdout   # the progress line
 
