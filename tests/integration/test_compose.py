@@ -114,7 +114,7 @@ def test_composed_run_stops_on_ctrl_c_with_a_valid_bag(tmp_path: Path, start_pro
 
 
 @pytest.mark.parametrize("nodes,expected", [
-    ([("plant_nod", [])], "compose: error: refusing to start: unknown component 'plant_nod' (known: controller_node, plant_node, recorder)"),
+    ([("plant_nod", [])], "compose: error: refusing to start: unknown component 'plant_nod' (known: controller_node, modal_skyhook_node, plant_node, recorder, vehicle_plant_node)"),
     ([], "compose: error: no node given"),
     ([("plant_node", ["--params-file", "does/not/exist.yaml"])], "compose: error: refusing to start: plant_node: params file does/not/exist.yaml: cannot read"),
     ([("plant_node", ["--params-file", "config/nodes/plant/plant_two_dof.yaml", "-p", "pacing:=realtime"])],
