@@ -14,8 +14,9 @@ apply it over the step [k, k + 1] and publish k + 1. No answer in time: a counte
 timeout and the fail-safe force for that step (the sample says ``lockstep_timeout``).
 Silent for ``controller_loss_timeout_ns`` (timeouts in a row): the controller is lost,
 the run ends (:class:`PacingFailure`), or with ``stop_on_controller_loss = False`` it
-goes on at full speed with the fail-safe force, back to lockstep as soon as any answer
-returns. With ``recorder_window_steps`` > 0 the plant never runs more than that many
+goes on with the fail-safe force for the inputs lost (at full speed when every input is
+lost; in lockstep with the others when some still answer), each back to lockstep as soon
+as any answer of its own returns. With ``recorder_window_steps`` > 0 the plant never runs more than that many
 steps ahead of what the recorder has written (its progress messages), and the run ends
 once all of it is written; a recorder that does not catch up within
 ``recorder_timeout_ns`` ends the run. The last measurement's answer is waited for (so it
@@ -276,6 +277,12 @@ class CommandSlot:
     force_n: float = 0.0
     received_ns: int = 0
     accepted: int = 0
+    late: int = 0      # answers to steps already answered or timed out
+
+    @property
+    def heard(self) -> int:
+        """Answers of this controller so far, accepted or late: it is alive while this grows."""
+        return self.accepted + self.late
 
 
 class RecorderTracker:
@@ -365,7 +372,7 @@ class Pacer:
         Per input, the latest accepted command.
     """
 
-    def __init__(self, settings: PacingSettings, corner: Corner, ports: Ports, clock: Clock,
+    def __init__(self, settings: PacingSettings, corner: Corner | VehicleCorners, ports: Ports, clock: Clock,
                  recorder: Optional[RecorderTracker] = None) -> None:
         if settings.pacing not in (LOCKSTEP, REALTIME):
             raise ValueError(f"pacing must be {LOCKSTEP} or {REALTIME}, got {settings.pacing!r}")
@@ -409,6 +416,7 @@ class Pacer:
         if not accepted:
             if late:
                 self.counters.late_commands += 1
+                slot.late += 1
             else:
                 self.counters.unexpected_commands += 1
             return
@@ -418,19 +426,19 @@ class Pacer:
         slot.force_n = command.force_n
         slot.received_ns = self.clock.now_ns()
 
-    def answered(self, sequence: int) -> bool:
-        """The answers of every input to measurement ``sequence`` have been accepted."""
-        for slot in self.commands:
+    def answered(self, sequence: int, inputs: Optional[Sequence[int]] = None) -> bool:
+        """The answers of every input (or of ``inputs``, indices) to measurement ``sequence`` have been accepted."""
+        commands = self.commands
+        for slot in (commands if inputs is None else [commands[i] for i in inputs]):
             if slot.sequence != sequence:
                 return False
         return True
 
-    def _silent_inputs(self, sequence: int) -> str:
-        """With several inputs: which did not answer ``sequence`` (for the log); "" with one."""
+    def _named(self, inputs: Sequence[int]) -> str:
+        """With several inputs, `` from`` and their names (for the log); "" with one."""
         if len(self.commands) == 1:
             return ""
-        silent = [name for name, slot in zip(self.corner.input_names, self.commands) if slot.sequence != sequence]
-        return f" from {', '.join(silent)}"
+        return f" from {', '.join(self.corner.input_names[i] for i in inputs)}"
 
     def _take_commands(self, until_ns: int) -> bool:
         """Wait for commands until ``until_ns``, taking each; False on shutdown.
@@ -463,15 +471,16 @@ class Pacer:
                 return
             self.accept(command)
 
-    def _await_answer(self, sequence: int) -> Optional[bool]:
-        """Wait up to ``lockstep_timeout_ns`` for the answer to ``sequence``; None on shutdown."""
+    def _await_answer(self, sequence: int, inputs: Optional[Sequence[int]] = None) -> Optional[bool]:
+        """Wait up to ``lockstep_timeout_ns`` for the answers to ``sequence`` (of ``inputs``, default all);
+        None on shutdown."""
         deadline = self.clock.now_ns() + self.settings.lockstep_timeout_ns
-        while not self.answered(sequence):
+        while not self.answered(sequence, inputs):
             if not self._take_commands(deadline):
                 return None
             if self.clock.now_ns() >= deadline:
                 break
-        return self.answered(sequence)
+        return self.answered(sequence, inputs)
 
     # -- the recorder ------------------------------------------------------------------------
 
@@ -542,27 +551,24 @@ class Pacer:
         """Run to the end in lockstep; False if interrupted, PacingFailure if the run cannot go on."""
         s, c, clock, log = self.settings, self.counters, self.clock, self.ports.log
         self._publish(0, self.corner.reset())
-        lost = False          # the controller was lost and the run goes on in fail-safe
+        everyone = range(len(self.commands))
+        # Inputs whose controller was lost (on_controller_loss = failsafe): not waited for, their
+        # corners in fail-safe, until they answer again; the answers heard from each when lost.
+        lost: list[int] = []
+        heard_when_lost: dict[int, int] = {}
         no_timeouts = [False] * len(self.commands)
         silent_since_ns = None
         silent_since_step = 0
         for k in range(s.last_sequence + 1):
-            if lost:  # full speed: take what came, wait for nothing
-                late_before = c.late_commands
+            waited = [i for i in everyone if i not in heard_when_lost] if lost else None
+            if waited == []:  # every controller lost: full speed, take what came, wait for nothing
                 self._drain_commands()
-                answered = self.answered(k)
-                # Any answer, even to an old step, means the controller is back (e.g. resumed and
-                # working through its queue): wait for its answers again.
-                if answered or c.late_commands > late_before:
-                    lost, silent_since_ns = False, None
-                    log("warning", f"answers are back at step {k} (t = {k * s.dt_s:.3f} s): "
-                                   "lockstep again, the force rate-limited from the fail-safe")
             else:
                 started_ns = clock.now_ns()
-                answered = self._await_answer(k)
-                if answered is None:
+                got = self._await_answer(k, waited)
+                if got is None:
                     return False
-                if answered:
+                if got:
                     silent_since_ns = None
                 else:
                     c.timeouts += 1
@@ -571,14 +577,34 @@ class Pacer:
                     silent_ns = clock.now_ns() - silent_since_ns
                     if silent_ns >= s.controller_loss_timeout_ns:
                         c.controller_losses += 1
+                        silent = [i for i in (everyone if waited is None else waited)
+                                  if self.commands[i].sequence != k]
                         message = (f"controller lost: no answer for {silent_ns / 1e9:.2f} s, since step "
                                    f"{silent_since_step} (t = {silent_since_step * s.dt_s:.3f} s)"
-                                   + self._silent_inputs(k))
+                                   + self._named(silent))
                         if s.stop_on_controller_loss:
                             raise PacingFailure(message + "; on_controller_loss = stop: the run ends")
                         log("error", message + "; on_controller_loss = failsafe: going on with the "
-                                               "fail-safe force at full speed")
-                        lost = True
+                                               "fail-safe force" + (" at full speed" if len(silent) == len(
+                                                   self.commands) else " there, in lockstep with the others"))
+                        for i in silent:
+                            heard_when_lost[i] = self.commands[i].heard
+                        lost = sorted(heard_when_lost)
+                        silent_since_ns = None
+                if lost:
+                    self._drain_commands()
+            if lost:
+                # Any answer, even to an old step, means a controller is back (e.g. resumed and
+                # working through its queue): wait for its answers again.
+                back = [i for i in lost if self.commands[i].heard > heard_when_lost[i]]
+                if back:
+                    for i in back:
+                        del heard_when_lost[i]
+                    lost = sorted(heard_when_lost)
+                    silent_since_ns = None
+                    log("warning", f"answers are back{self._named(back)} at step {k} (t = {k * s.dt_s:.3f} s): "
+                                   "lockstep again, the force rate-limited from the fail-safe")
+            answered = self.answered(k)
             if k == s.last_sequence:
                 break  # the last answer is waited for (so it is recorded) but not applied
             if answered:

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any, Callable
 
 from quarter_car_sim.roads import (ISO8608_GD_N0_M3, BumpRoad, ChirpRoad, CsvRoad, FlatRoad, Iso8608Road, PotholeRoad,
                                    Road, SineRoad, StepRoad, SumRoad)
@@ -33,7 +33,7 @@ from suspension_core.errors import ConfigError
 from suspension_core.fields import REQUIRED, MappingFields
 from suspension_core.paths import resolve_path
 from suspension_core.payload import Payload, payload_from_mapping
-from suspension_core.yaml_io import load_yaml_file
+from suspension_core.yaml_io import load_yaml_block
 
 #: A road builder: the fields of a ``road:`` mapping and the folders a relative file is
 #: looked up in -> the road. It reads its fields from ``fields``; unknown fields are
@@ -220,10 +220,7 @@ def scenario_header(data: Any, source: str | Path, default_name: str,
 
 def scenario_block(path: Path) -> Any:
     """The ``scenario:`` mapping of a scenario file (ConfigError if unreadable or without one)."""
-    data = load_yaml_file(path)
-    if not isinstance(data, Mapping) or "scenario" not in data:
-        raise ConfigError(path, "scenario", "missing top-level 'scenario:' block")
-    return data["scenario"]
+    return load_yaml_block(path, "scenario")
 
 
 def scenario_from_mapping(data: Any, source: str | Path = "<mapping>", base_dirs: list[Path] | None = None,

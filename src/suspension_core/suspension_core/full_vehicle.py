@@ -21,10 +21,37 @@ from typing import Any, Mapping
 from suspension_core.errors import ConfigError
 from suspension_core.fields import MappingFields, refuse_unknown_fields
 from suspension_core.vehicle import VehicleParameters
-from suspension_core.yaml_io import load_yaml_file
+from suspension_core.yaml_io import load_yaml_block
 
 #: The corners, in the order of every per-corner array (inputs, outputs, states).
 CORNERS: tuple[str, ...] = ("front_left", "front_right", "rear_left", "rear_right")
+#: Each corner's namespace by default: its topics and its controller node go under it
+#: (``/front_left/suspension/measurement``, ``-r __ns:=/front_left``).
+DEFAULT_CORNER_NAMESPACES: tuple[str, ...] = tuple(f"/{corner}" for corner in CORNERS)
+
+
+def corner_namespaces_problem(namespaces: Any) -> str:
+    """What is wrong with ``namespaces`` as the four corners' namespaces, in :data:`CORNERS` order ("" if nothing).
+
+    Four absolute namespaces, each ending in its corner's name (``/front_left``,
+    ``/car2/front_left``), so that the order cannot route a corner's commands to another.
+    """
+    if not isinstance(namespaces, (list, tuple)) or len(namespaces) != len(CORNERS):
+        count = len(namespaces) if isinstance(namespaces, (list, tuple)) else type(namespaces).__name__
+        return f"expected {len(CORNERS)} namespaces ({', '.join(CORNERS)}), got {count}"
+    for corner, namespace in zip(CORNERS, namespaces):
+        parts = namespace.split("/") if isinstance(namespace, str) else []
+        if not parts or parts[0] != "" or "" in parts[1:-1] or namespace.rstrip("/").split("/")[-1] != corner \
+                or any(c.isspace() for c in namespace):
+            return (f"the {corner} corner's namespace must be absolute and end in {corner!r} "
+                    f"(e.g. /{corner}), got {namespace!r}")
+    return ""
+
+
+def corner_topic(namespace: str, topic: str) -> str:
+    """A corner's ``topic`` (relative, e.g. ``suspension/measurement``) in its ``namespace``."""
+    return f"{namespace.rstrip('/')}/{topic}"
+
 #: Largest difference allowed between a corner's stated sprung mass and the share the centre of
 #: gravity implies, and between the corners' sum and ``sprung_mass_kg``, as a fraction of the
 #: sprung mass: 0.2 % (2.5 kg of the shipped 1260 kg) lets the file round to 0.1 kg and refuses
@@ -237,13 +264,7 @@ def load_full_vehicle(path: str | Path) -> FullVehicleParameters:
     ConfigError
         The file cannot be read, or a field is invalid (one line naming the file and field).
     """
-    data = load_yaml_file(path)
-    if not isinstance(data, Mapping) or _TOP_KEY not in data:
-        raise ConfigError(path, _TOP_KEY, f"missing top-level '{_TOP_KEY}:' block")
-    for key in data:
-        if key != _TOP_KEY:
-            raise ConfigError(path, str(key), f"unknown top-level field (known: {_TOP_KEY})")
-    return FullVehicleParameters.from_mapping(data[_TOP_KEY], source=path)
+    return FullVehicleParameters.from_mapping(load_yaml_block(path, _TOP_KEY, alone=True), source=path)
 
 
 def static_corner_loads_n(vehicle: FullVehicleParameters) -> dict[str, float]:

@@ -54,17 +54,16 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
-from suspension_core.errors import ConfigError
 from suspension_core.fields import MappingFields
 from suspension_core.full_vehicle import CORNERS, FullVehicleParameters
 from suspension_core.paths import resolve_path
 from suspension_core.seven_dof import OUTPUT_NAMES, output_index, seven_dof
 from suspension_core.state_space import StateSpace
-from suspension_core.yaml_io import load_yaml_file
+from suspension_core.yaml_io import load_yaml_block
 
 _TOP_KEY = "modal_skyhook"
 #: The modal forces, in the order of :meth:`ModalSkyhookLaw.modal_map` rows.
@@ -136,13 +135,7 @@ def load_modal_skyhook_parameters(path: str | Path) -> ModalSkyhookParameters:
     ConfigError
         The file cannot be read, or a field is invalid (one line naming the file and field).
     """
-    data = load_yaml_file(path)
-    if not isinstance(data, Mapping) or _TOP_KEY not in data:
-        raise ConfigError(path, _TOP_KEY, f"missing top-level '{_TOP_KEY}:' block")
-    for key in data:
-        if key != _TOP_KEY:
-            raise ConfigError(path, str(key), f"unknown top-level field (known: {_TOP_KEY})")
-    return ModalSkyhookParameters.from_mapping(data[_TOP_KEY], path, [Path(path).parent])
+    return ModalSkyhookParameters.from_mapping(load_yaml_block(path, _TOP_KEY, alone=True), path, [Path(path).parent])
 
 
 def modal_map(vehicle: FullVehicleParameters) -> np.ndarray:

@@ -145,6 +145,70 @@ def seven_dof(vehicle: FullVehicleParameters, *, damping_n_s_m: float | None = N
     return StateSpace(A, B, C, D)
 
 
+#: A corner controller's inputs (:data:`suspension_core.linear_models.CONTROLLER_INPUTS`) as
+#: 7-DOF outputs of its corner: what the corner's PlantMeasurement gives.
+_CORNER_INPUT_OUTPUTS = {"deflection_m": "deflection_{}_m", "sprung_accel_m_s2": "chassis_accel_{}_m_s2"}
+
+
+def corner_controllers_loop(vehicle: FullVehicleParameters, controllers: dict[str, StateSpace],
+                            inputs: dict[str, Sequence[str]], c0_n_s_per_m: dict[str, float]) -> StateSpace:
+    """The linear 7-DOF car (no dampers) closed by one controller per corner, as the graph runs them.
+
+    Each corner's force is ``u = K(y) - c0 z_def'`` (the law of a vertex-controller file,
+    :class:`suspension_core.controller_file.VertexControllerSet`), ``y`` the corner's own
+    measurements (its deflection, the chassis acceleration above its wheel). Continuous time:
+    the controllers' continuous realizations; the algebraic loop through the acceleration's
+    direct term is solved exactly.
+
+    Parameters
+    ----------
+    vehicle : FullVehicleParameters
+        The car.
+    controllers : dict of str to StateSpace
+        Per corner (:data:`CORNERS`), the continuous controller, inputs in the order of ``inputs``.
+    inputs : dict of str to sequence of str
+        Per corner, the controller's input names (``deflection_m``, ``sprung_accel_m_s2``).
+    c0_n_s_per_m : dict of str to float
+        Per corner, the passive part's damping.
+
+    Returns
+    -------
+    StateSpace
+        State ``[x (14, as seven_dof), the controllers' states (corner order)]``; inputs the four
+        road heights; outputs :data:`OUTPUT_NAMES` then the four actuator forces.
+    """
+    car = seven_dof(vehicle, damping_n_s_m=0.0)
+    A, B, C, D = car.A, car.B, car.C, car.D
+    n_k = sum(controllers[c].A.shape[0] for c in CORNERS)
+    b_r, b_u = B[:, :4], B[:, 4:]
+    rows = [output_index(_CORNER_INPUT_OUTPUTS[name].format(c)) for c in CORNERS for name in inputs[c]]
+    n_y = len(rows)
+    c_y, d_yr, d_yu = C[rows], D[rows, :4], D[rows, 4:]
+    a_k, b_k, c_k, d_k = np.zeros((n_k, n_k)), np.zeros((n_k, n_y)), np.zeros((4, n_k)), np.zeros((4, n_y))
+    state, column = 0, 0
+    for i, c in enumerate(CORNERS):
+        k, m, p = controllers[c], controllers[c].A.shape[0], len(inputs[c])
+        if k.B.shape[1] != p:
+            raise ValueError(f"{c}: the controller has {k.B.shape[1]} inputs, {p} names given")
+        a_k[state:state + m, state:state + m] = k.A
+        b_k[state:state + m, column:column + p] = k.B
+        c_k[i, state:state + m] = k.C[0]
+        d_k[i, column:column + p] = k.D[0]
+        state, column = state + m, column + p
+    # The passive part on each corner's deflection rate: z_def' = G q' (a position row times A).
+    rate_rows = np.vstack([C[output_index(f"deflection_{c}_m")] @ A for c in CORNERS])
+    c0 = np.diag([c0_n_s_per_m[c] for c in CORNERS])
+    # u = C_k x_k + D_k (C_y x + D_yr r + D_yu u) - c0 R x, solved for u.
+    solve = np.linalg.inv(np.eye(4) - d_k @ d_yu)
+    u_x, u_k, u_r = solve @ (d_k @ c_y - c0 @ rate_rows), solve @ c_k, solve @ d_k @ d_yr
+    y_x, y_k, y_r = c_y + d_yu @ u_x, d_yu @ u_k, d_yr + d_yu @ u_r
+    A_cl = np.block([[A + b_u @ u_x, b_u @ u_k], [b_k @ y_x, a_k + b_k @ y_k]])
+    B_cl = np.vstack([b_r + b_u @ u_r, b_k @ y_r])
+    C_cl = np.vstack([np.hstack([C + D[:, 4:] @ u_x, D[:, 4:] @ u_k]), np.hstack([u_x, u_k])])
+    D_cl = np.vstack([D[:, :4] + D[:, 4:] @ u_r, u_r])
+    return StateSpace(A_cl, B_cl, C_cl, D_cl)
+
+
 def output_index(name: str) -> int:
     """The row of output ``name`` (:data:`OUTPUT_NAMES`); ValueError naming the known ones otherwise."""
     if name not in OUTPUT_NAMES:

@@ -11,7 +11,7 @@ from typing import Any, Mapping
 
 from suspension_core.errors import ConfigError
 from suspension_core.fields import MappingFields, finite_number, refuse_unknown_fields
-from suspension_core.yaml_io import load_yaml_file
+from suspension_core.yaml_io import load_yaml_block
 
 
 @dataclass(frozen=True)
@@ -101,10 +101,7 @@ def load_vehicle(path: str | Path) -> VehicleParameters:
         corner, other fields beside ``corner_of`` and ``corner``, a full-vehicle file that is
         missing or invalid (its own file and field named after this file's ``corner_of``).
     """
-    data = load_yaml_file(path)
-    if not isinstance(data, Mapping) or "vehicle" not in data:
-        raise ConfigError(path, "vehicle", "missing top-level 'vehicle:' block")
-    block = data["vehicle"]
+    block = load_yaml_block(path, "vehicle")
     if isinstance(block, Mapping) and "corner_of" in block:
         return _load_corner(block, path)
     return VehicleParameters.from_mapping(block, source=path)

@@ -7,7 +7,7 @@ from __future__ import annotations
 import os
 import stat
 from pathlib import Path
-from typing import Any
+from typing import Any, Mapping
 
 import yaml
 
@@ -156,3 +156,18 @@ def load_yaml_file(path: str | Path) -> Any:
         raise ConfigError(path, "<yaml>", "nested too deeply") from None
     finally:
         loader.dispose()
+
+
+def load_yaml_block(path: str | Path, key: str, *, alone: bool = False) -> Any:
+    """The top-level ``key:`` block of a YAML file (:func:`load_yaml_file`), ConfigError if it has none.
+
+    With ``alone``, any other top-level field is refused too (naming it).
+    """
+    data = load_yaml_file(path)
+    if not isinstance(data, Mapping) or key not in data:
+        raise ConfigError(path, key, f"missing top-level '{key}:' block")
+    if alone:
+        for other in data:
+            if other != key:
+                raise ConfigError(path, str(other), f"unknown top-level field (known: {key})")
+    return data[key]

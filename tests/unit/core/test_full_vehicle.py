@@ -162,3 +162,21 @@ def test_missing_block_and_unreadable_file(tmp_path: Path) -> None:
     with pytest.raises(ConfigError) as err:
         load_full_vehicle(tmp_path / "missing.yaml")
     assert err.value.field == "<file>"
+
+
+@pytest.mark.parametrize("namespaces, problem", [
+    (["/front_left", "/front_right", "/rear_left", "/rear_right"], ""),
+    (["/car2/front_left", "/car2/front_right", "/car2/rear_left", "/car2/rear_right/"], ""),
+    (["/front_left", "/front_right", "/rear_left"], "expected 4 namespaces"),
+    (["/front_right", "/front_left", "/rear_left", "/rear_right"], "the front_left corner's namespace"),
+    (["front_left", "/front_right", "/rear_left", "/rear_right"], "must be absolute"),
+    (["//front_left", "/front_right", "/rear_left", "/rear_right"], "must be absolute"),
+    (["/frnt_left", "/front_right", "/rear_left", "/rear_right"], "end in 'front_left'"),
+    ("/front_left", "expected 4 namespaces"),
+])
+def test_corner_namespaces_are_four_absolute_each_ending_in_its_corner(namespaces, problem) -> None:
+    from suspension_core.full_vehicle import corner_namespaces_problem, corner_topic
+
+    found = corner_namespaces_problem(namespaces)
+    assert (problem in found) if problem else found == ""
+    assert corner_topic("/car2/front_left/", "suspension/measurement") == "/car2/front_left/suspension/measurement"

@@ -172,3 +172,26 @@ def test_realtime_each_input_has_its_own_watchdog():
     assert any("front_right: no command for 0.02 s" in text for _, text in ports.logs)
     assert backend.forces[-1][0] == 10.0 * 59          # input 0's latest answer (measurement 59)
     assert backend.forces[-1][1] == pytest.approx(-DAMPING * 59e-3)   # input 1: fail-safe
+
+
+def test_a_lost_input_in_failsafe_leaves_the_others_in_lockstep_until_it_answers_again():
+    # Input 1 is silent from step 2 to step 1999; the others answer 0.3 ms after each measurement.
+    silent = lambda i, k: i == 1 and 2 <= k < 2000   # noqa: E731
+    pacer, ports, backend, clock = make(lambda clock: Ports(clock, silent=silent, delay_ns=300_000), steps=3000,
+                                        controller_loss_timeout_ns=200 * MS, stop_on_controller_loss=False)
+    start_ns = clock.now
+    assert pacer.run_lockstep()
+    c = pacer.counters
+    assert c.controller_losses == 1
+    # Only the wait for the loss costs time (four 50 ms timeouts); then each step waits 0.3 ms for input 0.
+    assert clock.now - start_ns < 250 * MS + 3001 * 300_000 + 10 * MS
+    assert c.timeouts == 4
+    # While input 1 is lost, input 0 gets its own answers and input 1 the fail-safe force.
+    for k in (100, 250):
+        assert backend.forces[k][0] == 10.0 * k and backend.forces[k][1] == pytest.approx(-DAMPING * k * 1e-3)
+    # From its first answer it is waited for again: both corners get their commands (at the bound,
+    # +3000 N; the fail-safe force would be -3000 N).
+    assert backend.forces[2500] == [3000.0, 3000.0]
+    logs = [text for level, text in ports.logs]
+    assert any("controller lost" in t and "from front_right" in t and "in lockstep with the others" in t for t in logs)
+    assert sum("answers are back from front_right at step 2000" in t for t in logs) == 1

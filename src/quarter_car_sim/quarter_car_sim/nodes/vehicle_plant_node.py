@@ -18,7 +18,7 @@ controller node, unmodified, started once per corner with ``-r __ns:=/front_left
 corner's params file. The protocol (lockstep: every step waits for the four answers; real
 time: a watchdog per corner) is :mod:`quarter_car_sim.pacing`, the graph around it
 (startup wait, the recorder window, another graph on the domain, the summary line, the exit
-codes) :class:`~quarter_car_sim.nodes.plant_node.PlantGraph`, as for the quarter car. At
+codes) :class:`~quarter_car_sim.nodes.plant_graph.PlantGraph`, as for the quarter car. At
 start, a controller publishing commands on a topic that is no corner's (a namespace other
 than ``corner_namespaces``) ends the run in one line naming the corner and the topics.
 Usage: docs/full-vehicle.md.
@@ -34,7 +34,8 @@ from quarter_car_sim.nodes.plant_graph import (CLOCK_TOPIC_PARAMETER, PACING_PAR
 from quarter_car_sim.pacing import VehicleCorners, VehicleSample
 from quarter_car_sim.two_track import load_two_track_scenario
 from suspension_core.errors import ConfigError
-from suspension_core.full_vehicle import CORNERS, load_full_vehicle
+from suspension_core.full_vehicle import (CORNERS, DEFAULT_CORNER_NAMESPACES, corner_namespaces_problem, corner_topic,
+                                          load_full_vehicle)
 from suspension_core.parameters import ParameterError, ParameterSpec, ParameterTable
 from suspension_msgs.msg import ChassisState, PlantMeasurement
 from suspension_ros.node_runner import run_node
@@ -53,9 +54,9 @@ PARAMETERS = ParameterTable(PROGRAM, (
                   "Two-track scenario YAML file: roads of both tracks, speed, duration", runtime=False),
     ParameterSpec("anti_roll_bars", True, "Couple each axle's left and right travel by the vehicle's anti-roll bars",
                   runtime=False),
-    ParameterSpec("corner_namespaces", ["/front_left", "/front_right", "/rear_left", "/rear_right"],
+    ParameterSpec("corner_namespaces", list(DEFAULT_CORNER_NAMESPACES),
                   "Namespace of each corner's topics and controller, in the order front_left, front_right, "
-                  "rear_left, rear_right", runtime=False),
+                  "rear_left, rear_right; each ends in its corner's name", runtime=False),
     ParameterSpec("measurement_topic", "suspension/measurement",
                   "PlantMeasurement topic of a corner, relative to its namespace", runtime=False),
     ParameterSpec("command_topic", "suspension/force_command",
@@ -71,23 +72,12 @@ PARAMETERS = ParameterTable(PROGRAM, (
 ))
 
 
-def corner_topic(namespace: str, topic: str) -> str:
-    """``topic`` (relative) in the corner's ``namespace``: ``/front_left`` + ``suspension/measurement``."""
-    return f"{namespace.rstrip('/')}/{topic}"
-
-
 def _check_namespaces(p: dict[str, Any]) -> list[str]:
-    """The corner namespaces, checked (four, absolute, distinct); ParameterError naming the parameter."""
+    """The corner namespaces and relative corner topics, checked; ParameterError naming the parameter."""
     namespaces = list(p["corner_namespaces"])
-    if len(namespaces) != len(CORNERS):
-        raise ParameterError("corner_namespaces", f"expected {len(CORNERS)} namespaces ({', '.join(CORNERS)}), "
-                             f"got {len(namespaces)}", PROGRAM)
-    for corner, namespace in zip(CORNERS, namespaces):
-        if not namespace.startswith("/") or namespace.rstrip("/") == "" or " " in namespace:
-            raise ParameterError("corner_namespaces", f"{corner}: expected an absolute namespace such as "
-                                 f"/{corner}, got {namespace!r}", PROGRAM)
-    if len({n.rstrip("/") for n in namespaces}) != len(namespaces):
-        raise ParameterError("corner_namespaces", f"two corners share a namespace: {namespaces}", PROGRAM)
+    problem = corner_namespaces_problem(namespaces)
+    if problem:
+        raise ParameterError("corner_namespaces", problem, PROGRAM)
     for name in ("measurement_topic", "command_topic"):
         if p[name].startswith("/"):
             raise ParameterError(name, f"expected a topic relative to the corner namespaces, got {p[name]!r}",
@@ -113,7 +103,8 @@ class VehiclePlantNode(PlantGraph):
         except ConfigError:
             raise
         except ValueError as exc:
-            raise ParameterError("vehicle_file", f"cannot build the full vehicle: {exc}", PROGRAM) from None
+            # What the vehicle's corners cannot be built into: the geometry (its linkage, its MuJoCo step).
+            raise ParameterError("geometry_file", f"cannot build the full vehicle's corners: {exc}", PROGRAM) from None
         settings = self._timing(p, self.backend.sample_time_s, self.scenario.duration_s)
         self.actuators = [Actuator(ActuatorLimits(force_bound_n=p["force_bound_n"],
                                                   bandwidth_hz=p["actuator_bandwidth_hz"],
