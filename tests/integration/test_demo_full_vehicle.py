@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from suspension_control.recording.reader import read_bag
+from suspension_control.recording.reader import decode_columns, read_bag
 from suspension_core.full_vehicle import CORNERS
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -74,8 +74,14 @@ def test_every_corner_and_the_chassis_are_recorded_sample_for_sample(demo_runs) 
             assert bag.topics[f"/{corner}/suspension/controller_status"].message_count > 0, (label, corner)
             log = (folder / "logs" / f"{label}-controller-{corner}.log").read_text()
             assert f"[{corner}.controller_node]" in log, log[-2000:]
-    # The modal Skyhook: one node for the vehicle, answering the four corners.
-    assert (folder / "logs" / "modal_skyhook-controller.log").is_file()
+    # The modal Skyhook: one node for the vehicle, answering the four corners with its law, not the fail-safe.
+    bag = read_bag(folder / "runs" / "modal_skyhook.mcap")
+    for corner in CORNERS:
+        topic = f"/{corner}/suspension/force_command"
+        failsafe = decode_columns(bag.topics[topic], bag.streams[topic])["failsafe"]
+        assert failsafe.size == samples and not failsafe.any(), (corner, int(failsafe.sum()))
+    log = (folder / "logs" / "modal_skyhook-controller.log").read_text()
+    assert f"modal_skyhook_node: {samples} updates, 0 in fail-safe," in log, log[-2000:]
     assert (folder / "report" / "report.md").is_file()
     assert "[speed_bump_10ms/lpv] simulated" in result.stdout   # the progress line
 

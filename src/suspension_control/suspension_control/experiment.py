@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import time
@@ -154,6 +155,13 @@ class RunSpec:
         """Every node of the run, in the order a composed graph lists them."""
         return [self.plant, *self.controllers, self.recorder]
 
+    def log_path(self, role: str) -> Path:
+        """Where the process of ``role`` logs: ``<log_dir>/<label>-<role>.log``, every space and
+        ``/`` of the name a ``-`` (``controller /car2/front_left``: ``lpv-controller-car2-front_left.log``),
+        so that a nested namespace names a file in ``log_dir``, not a folder under it."""
+        words = [word for word in re.split(r"[\s/]+", f"{self.label} {role}") if word]
+        return self.log_dir / f"{'-'.join(words)}.log"
+
 
 def controller_role(node: NodeSpec) -> str:
     """How logs and errors name a controller node: ``controller``, or ``controller /front_left``."""
@@ -254,7 +262,7 @@ def run_closed_loop(spec: RunSpec, env: Mapping[str, str] | None = None,
     procs: list[ManagedProcess] = []
 
     def start(name: str, argv: list[str]) -> ManagedProcess:
-        proc = ManagedProcess(argv, spec.log_dir / f"{spec.label}-{name.replace(' /', '-')}.log", env, name)
+        proc = ManagedProcess(argv, spec.log_path(name), env, name)
         procs.append(proc)
         return proc
 

@@ -30,6 +30,17 @@ def bags(tmp_path_factory) -> dict[str, Path]:
     return out
 
 
+def test_two_runs_of_one_strategy_keep_their_labels_apart_by_the_file_name(bags, tmp_path: Path) -> None:
+    again = tmp_path / "again.mcap"
+    again.write_bytes(bags["passive"].read_bytes())
+    result = analyze_bags([bags["passive"], bags["soft"], again], tmp_path / "report", figures=False)
+    labels = ["passive", "soft", "passive (again)"]
+    assert [r.label for r in result.runs] == labels and [k.label for k in result.kpis] == labels
+    assert [c.label for c in result.integrity] == labels
+    rows = list(csv.DictReader((tmp_path / "report" / "kpis.csv").open()))
+    assert [r["label"] for r in rows] == labels and rows[0]["wk_rms_accel_m_s2"] == rows[2]["wk_rms_accel_m_s2"]
+
+
 def test_load_run_gives_the_simulated_signals(bags) -> None:
     sim = simulate_step(duration_s=6.0, step_time_s=1.0)
     run = load_run(bags["passive"])

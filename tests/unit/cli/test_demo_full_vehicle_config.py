@@ -9,7 +9,7 @@ import yaml
 
 from suspension_control.cli import demo as demo_cli
 from suspension_control.cli.demo import build_scenario_runs, load_demo_config
-from suspension_control.experiment import NodeSpec, RunError, RunSpec, compose_argv
+from suspension_control.experiment import NodeSpec, RunError, RunSpec, compose_argv, controller_role
 from suspension_core.errors import ConfigError
 from suspension_core.full_vehicle import CORNERS
 
@@ -113,7 +113,11 @@ def _missing_corner_file(demo: dict) -> None:
     (_missing_corner_file, "demo.runs[2].corner_params.rear_right"),
     (lambda d: d["runs"][0]["corner_params"].update(front_middle="x.yaml"), "demo.runs[0].corner_params.front_middle"),
     (lambda d: d["runs"][3]["controller"].pop("executable"), "demo.runs[3].controller.executable"),
-    (lambda d: d["corners"].update(rear_left="/rear"), "demo.corners.rear_left"),       # the plant has /rear_left
+    (lambda d: d["corners"].update(rear_left="/rear"), "demo.corners.rear_left"),       # not ending in rear_left
+    (lambda d: d["corners"].update(rear_right="rear_right"), "demo.corners.rear_right"),          # relative
+    (lambda d: d["corners"].update(front_right="/front_left"), "demo.corners.front_right"),  # another corner's
+    (lambda d: d["corners"].update(front_left="/car2//front_left"), "demo.corners.front_left"),
+    (lambda d: d["corners"].update({c: f"/car2/{c}" for c in CORNERS}), "demo.corners.front_left"),  # not the plant's
     (lambda d: d.pop("corners"), "demo.corners"),
     (lambda d: d["scenarios"][1].update(duration_s=-1), "demo.scenarios[1].duration_s"),
     (lambda d: d["scenarios"][1].update(scenario_file="none.yaml"), "demo.scenarios[1].scenario_file"),
@@ -139,6 +143,41 @@ def test_the_demo_refuses_bad_input_in_one_line_before_any_process(tmp_path: Pat
     # Nothing started: no output folder (the runs' logs go there), not even the demo's first line.
     assert code == 2 and not (tmp_path / "out").exists() and out == ""
     assert err.count("\n") == 1 and err.startswith(f"demo: error: {path}: field '{field}'"), err
+
+
+def test_corner_namespaces_are_checked_by_the_one_rule_then_against_the_plant(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="must be absolute and end in 'rear_left'"):
+        load_demo_config(_demo_file(tmp_path, lambda d: d["corners"].update(rear_left="/rear")))
+    with pytest.raises(ConfigError, match=r"namespace /car2/front_left but the plant .* = '/front_left'"):
+        load_demo_config(_demo_file(tmp_path, lambda d: d["corners"].update({c: f"/car2/{c}" for c in CORNERS})))
+
+
+def _nested_corners(demo: dict) -> None:
+    demo["corners"] = {c: f"/car2/{c}" for c in CORNERS}
+    demo["plant"].setdefault("overrides", {})["corner_namespaces"] = [f"/car2/{c}" for c in CORNERS]
+
+
+def test_nested_corner_namespaces_start_the_controllers_there_with_their_logs_in_the_log_folder(
+        tmp_path: Path) -> None:
+    demo = load_demo_config(_demo_file(tmp_path, _nested_corners))
+    spec = build_scenario_runs(demo, tmp_path / "out", {"lpv"})[0].specs[0]
+    assert [c.namespace for c in spec.controllers] == [f"/car2/{c}" for c in CORNERS]
+    logs = [spec.log_path(controller_role(c)) for c in spec.controllers]
+    # In the run's log folder itself (a nested namespace names no folder under it), one file per corner.
+    assert [log.parent for log in logs] == [spec.log_dir] * 4
+    assert [log.name for log in logs] == [f"lpv-controller-car2-{c}.log" for c in CORNERS]
+    assert spec.log_path("plant").name == "lpv-plant.log"
+
+
+def test_a_log_that_cannot_be_written_fails_the_demo_in_one_line(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "out"
+    (out / "speed_bump").mkdir(parents=True)
+    (out / "speed_bump" / "logs").write_text("a file where the run's log folder goes")
+    code = demo_cli.main(["--config", str(_demo_file(tmp_path)), "--output", str(out), "--only", "passive",
+                          "--domain-id", "env"])
+    err = capsys.readouterr().err
+    assert code == 1 and err.count("\n") == 1, err
+    assert err.startswith("[demo] FAILED: ") and str(out / "speed_bump" / "logs") in err, err
 
 
 def test_plant_option_is_refused_for_the_vehicle_plant(tmp_path: Path, capsys) -> None:

@@ -205,7 +205,7 @@ def analyze_bags(paths: Sequence[str | Path], output_dir: str | Path, labels: Se
         raise ValueError(f"{len(labels)} labels for {len(paths)} bags")
     result = AnalysisResult(output, window_s=window_s)
     options = {"step_time_s": step_time_s, "settling_fraction": settling_fraction, "window_s": window_s}
-    used_labels: set[str] = set()
+    loaded: list[tuple[RunData, Path, RunKpis]] = []
     for index, path in enumerate(paths):
         try:
             if is_full_vehicle_bag(path):
@@ -218,12 +218,11 @@ def analyze_bags(paths: Sequence[str | Path], output_dir: str | Path, labels: Se
         except (OSError, ValueError, RuntimeError) as exc:
             result.errors.append(f"{path}: {exc}" if str(path) not in str(exc) else str(exc))
             continue
-        if run.label in used_labels:  # two runs of one strategy: keep the labels apart
-            run.label = f"{run.label} ({Path(path).stem})"
-            kpis = compute_kpis(run, **options)
-        used_labels.add(run.label)
+        loaded.append((run, Path(path), kpis))
+    _unique_labels([run for run, _, _ in loaded], [path for _, path, _ in loaded])
+    for run, _, kpis in loaded:
         result.runs.append(run)
-        result.kpis.append(kpis)
+        result.kpis.append(kpis if kpis.label == run.label else replace(kpis, label=run.label))
         result.integrity.append(check_integrity(run, expected_duration_s=expected_duration_s))
     if not result.runs:
         return result
@@ -322,9 +321,10 @@ def analyze_full_vehicle_bags(paths: Sequence[str | Path], output_dir: str | Pat
     ``integrity.csv`` (the chassis and each corner of each run), ``report.md`` (the runs, the
     integrity, the chassis KPI table and one KPI table per corner), and with ``figures``
     ``chassis.png``, ``chassis_event.png``, ``seat_accel.png`` and (``corner_figures``) each
-    corner's quarter-car figures in ``<corner>/``. ``step_time_s`` applies to every corner (by default each corner's road
-    event is detected from its own road height). A bag that cannot be read, or is not a
-    full-vehicle run, is reported in ``errors`` and skipped.
+    corner's quarter-car figures in ``<corner>/``. ``step_time_s`` applies to every corner (by
+    default each corner's road event is detected from its own road height). A bag that cannot
+    be read, or is not a full-vehicle run, is reported in ``errors`` and skipped. Two runs of
+    one label are told apart by their file names, as in :func:`analyze_bags`.
 
     Raises
     ------

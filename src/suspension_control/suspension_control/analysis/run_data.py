@@ -30,7 +30,8 @@ COMMAND_TYPE = "suspension_msgs/msg/ForceCommand"
 STATUS_TYPE = "suspension_msgs/msg/ControllerStatus"
 CHASSIS_TYPE = "suspension_msgs/msg/ChassisState"
 CHASSIS_TOPIC = "/suspension/chassis_state"
-#: Each corner's topics: ``/<corner>/`` + these (docs/full-vehicle.md; the controller's relative names).
+#: Each corner's topics, relative to its namespace (``suspension_core.full_vehicle.corner_topic``;
+#: docs/full-vehicle.md; the controller's relative names).
 CORNER_TOPIC_SUFFIXES = {MEASUREMENT_TYPE: "suspension/measurement", COMMAND_TYPE: "suspension/force_command",
                          STATUS_TYPE: "suspension/controller_status"}
 #: The float64 fields of ChassisState (src/suspension_msgs/msg/ChassisState.msg) kept per sample.
@@ -420,10 +421,13 @@ def is_full_vehicle_bag(path: str | Path) -> bool:
     return CHASSIS_TYPE in bag_topic_types(path).values()
 
 
-def _corner_topic(bag: Bag, type_name: str, corner: str) -> str | None:
+def _corner_topic(bag: Bag, type_name: str, namespace: str) -> str | None:
     # The corner's own name first (/<corner>/suspension/...), else any topic of the type in its namespace.
-    default = f"/{corner}/{CORNER_TOPIC_SUFFIXES[type_name]}"
-    candidates = sorted(n for n, i in bag.topics.items() if i.type_name == type_name and n.startswith(f"/{corner}/"))
+    from suspension_core.full_vehicle import corner_topic
+
+    default = corner_topic(namespace, CORNER_TOPIC_SUFFIXES[type_name])
+    inside = corner_topic(namespace, "")
+    candidates = sorted(n for n, i in bag.topics.items() if i.type_name == type_name and n.startswith(inside))
     if default in candidates:
         return default
     return candidates[0] if candidates else None
@@ -480,7 +484,7 @@ def load_full_vehicle_run(path: str | Path, label: str | None = None, *, vectori
         When it holds no ChassisState topic, or a corner has no PlantMeasurement topic or none
         that can be decoded (the message names the file, the corner and the topic expected).
     """
-    from suspension_core.full_vehicle import CORNERS
+    from suspension_core.full_vehicle import CORNERS, DEFAULT_CORNER_NAMESPACES, corner_topic
 
     path = Path(path)
     bag, notes = _read(path)
@@ -489,13 +493,13 @@ def load_full_vehicle_run(path: str | Path, label: str | None = None, *, vectori
         raise RunDataError(f"{path}: no {CHASSIS_TYPE} topic: not a full-vehicle run")
     chassis_topic = CHASSIS_TOPIC if CHASSIS_TOPIC in chassis_topics else chassis_topics[0]
     corner_topics: dict[str, tuple[str, str | None, str | None]] = {}
-    for corner in CORNERS:
-        m_topic = _corner_topic(bag, MEASUREMENT_TYPE, corner)
+    for corner, namespace in zip(CORNERS, DEFAULT_CORNER_NAMESPACES):
+        m_topic = _corner_topic(bag, MEASUREMENT_TYPE, namespace)
         if m_topic is None:
             raise RunDataError(f"{path}: corner {corner}: no {MEASUREMENT_TYPE} topic "
-                               f"(expected /{corner}/{CORNER_TOPIC_SUFFIXES[MEASUREMENT_TYPE]})")
-        corner_topics[corner] = (m_topic, _corner_topic(bag, COMMAND_TYPE, corner),
-                                 _corner_topic(bag, STATUS_TYPE, corner))
+                               f"(expected {corner_topic(namespace, CORNER_TOPIC_SUFFIXES[MEASUREMENT_TYPE])})")
+        corner_topics[corner] = (m_topic, _corner_topic(bag, COMMAND_TYPE, namespace),
+                                 _corner_topic(bag, STATUS_TYPE, namespace))
     used = {t for topics in corner_topics.values() for t in topics if t} | {chassis_topic}
     whole_car_status = sorted(n for n, i in bag.topics.items() if i.type_name == STATUS_TYPE and n not in used)
     if whole_car_status:

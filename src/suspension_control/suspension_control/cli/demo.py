@@ -18,8 +18,8 @@ Examples
 Each demo claims a ROS domain of its own (a lock file per domain: two demos, or a demo
 and a test session, never share one); ``--domain-id env`` uses the environment's
 ``ROS_DOMAIN_ID`` instead, ``--domain-id N`` that domain. A run that lost a sample, timed
-out, or met a foreign publisher fails the demo (exit 1, the reason on one line); bad input
-exits 2 (the contract of :mod:`suspension_core.cli`).
+out, met a foreign publisher or could not write its log or bag fails the demo (exit 1, the
+reason on one line); bad input exits 2 (the contract of :mod:`suspension_core.cli`).
 """
 from __future__ import annotations
 
@@ -33,9 +33,10 @@ from pathlib import Path
 from typing import Any
 
 from suspension_control.experiment import NodeSpec, RunError, RunSpec, claim_domain_id, run_closed_loop
-from suspension_core.cli import EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, check_output_dir, print_error
+from suspension_core.cli import (EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, check_output_dir, one_line,
+                                 print_error)
 from suspension_core.errors import ConfigError
-from suspension_core.full_vehicle import CORNERS
+from suspension_core.full_vehicle import CORNERS, DEFAULT_CORNER_NAMESPACES, corner_namespaces_problem
 from suspension_core.paths import repository_root, resolve_path
 from suspension_core.yaml_io import load_yaml_file
 
@@ -170,26 +171,30 @@ def _load_scenarios(demo: dict[str, Any], path: Path) -> None:
 
 
 def _corner_namespaces(demo: dict[str, Any], path: Path) -> dict[str, str]:
-    """``demo.corners`` (corner: namespace), all four, checked against the plant's ``corner_namespaces``."""
+    """``demo.corners`` (corner: namespace), all four, checked by the project's one rule
+    (:func:`suspension_core.full_vehicle.corner_namespaces_problem`: absolute, each ending in its
+    corner's name) and against the plant's ``corner_namespaces``."""
     corners = _require(demo, "corners", path, "demo")
     if not isinstance(corners, dict):
         raise ConfigError(path, "demo.corners", "expected a mapping corner: namespace")
-    namespaces = {}
-    for corner in CORNERS:
-        namespace = _require(corners, corner, path, "demo.corners")
-        if not isinstance(namespace, str) or not namespace.startswith("/"):
-            raise ConfigError(path, f"demo.corners.{corner}", f"expected an absolute namespace, got {namespace!r}")
-        namespaces[corner] = namespace
     unknown = sorted(set(corners) - set(CORNERS))
     if unknown:
         raise ConfigError(path, f"demo.corners.{unknown[0]}", f"unknown corner (corners: {', '.join(CORNERS)})")
+    given = [_require(corners, corner, path, "demo.corners") for corner in CORNERS]
+    problem = corner_namespaces_problem(given)
+    if problem:
+        # The rule judges each corner on its own: the field is the first corner it refuses alone.
+        corner = next(corner for i, corner in enumerate(CORNERS) if corner_namespaces_problem(
+            [*DEFAULT_CORNER_NAMESPACES[:i], given[i], *DEFAULT_CORNER_NAMESPACES[i + 1:]]))
+        raise ConfigError(path, f"demo.corners.{corner}", problem)
+    namespaces = {corner: namespace.rstrip("/") for corner, namespace in zip(CORNERS, given)}
     plant_file = demo["plant"]["params_file"]
     plant_namespaces = (demo["plant"].get("overrides") or {}).get("corner_namespaces",
                                                                   _params_file_value(plant_file, "corner_namespaces"))
     if plant_namespaces is not None:
         for i, corner in enumerate(CORNERS):
             theirs = plant_namespaces[i] if isinstance(plant_namespaces, list) and i < len(plant_namespaces) else None
-            if theirs != namespaces[corner]:
+            if not isinstance(theirs, str) or theirs.rstrip("/") != namespaces[corner]:
                 raise ConfigError(path, f"demo.corners.{corner}", f"namespace {namespaces[corner]} but the plant "
                                   f"({plant_file}) has corner_namespaces[{i}] = {theirs!r}: the corner's controller "
                                   "would not meet the plant's topics")
@@ -504,6 +509,9 @@ def main(args: list[str] | None = None) -> int:
             analyse(group)
     except RunError as exc:
         print(f"[demo] FAILED: {exc}", file=sys.stderr)
+        return EXIT_FAILURE
+    except OSError as exc:  # a log, bag or report that cannot be written: the job failed, in one line
+        print(f"[demo] FAILED: {one_line(exc)}", file=sys.stderr)
         return EXIT_FAILURE
     except KeyboardInterrupt:
         print("\n[demo] interrupted", file=sys.stderr)
