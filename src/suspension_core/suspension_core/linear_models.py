@@ -9,8 +9,9 @@ Plain numpy, no ROS.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Sequence
+import math
+from dataclasses import asdict, dataclass
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
@@ -96,9 +97,122 @@ def quarter_car(vehicle: VehicleParameters, damping_n_s_m: float | None = None) 
     return StateSpace(A, B, C, D)
 
 
-def passive_loop(vehicle: VehicleParameters) -> StateSpace:
-    """The passive car (damping c), input z_r, outputs ``[z_s, z_def, z_s'', z_us]``."""
-    car = quarter_car(vehicle)
+#: Orders of the actuator lag (:class:`ActuatorLag`).
+ACTUATOR_ORDERS: tuple[int, ...] = (1, 2)
+
+
+@dataclass(frozen=True)
+class ActuatorLag:
+    """The linear lag of a force actuator with a limited bandwidth: the force F follows the command u.
+
+    First order: ``F / u = 1 / (s / w + 1)``; second order: ``F / u = w^2 / (s^2 + 2 zeta w s + w^2)``,
+    ``w = 2 pi bandwidth_hz``; DC gain 1 either way. The actuator gives the whole suspension force:
+    its command is the controller's whole request ``u_hinf - c0 z_def'`` (the fields are those of
+    the plant's ``actuator:`` block).
+
+    Attributes
+    ----------
+    bandwidth_hz : float
+        Corner frequency [Hz], > 0.
+    order : int
+        1 or 2.
+    damping_ratio : float
+        zeta of the second-order lag (> 0; unused at order 1).
+    """
+
+    bandwidth_hz: float
+    order: int = 1
+    damping_ratio: float = 0.7
+
+    def __post_init__(self) -> None:
+        problem = actuator_problem(self.bandwidth_hz, self.order, self.damping_ratio)
+        if problem is not None:
+            raise ValueError(f"actuator.{problem[0]}: {problem[1]}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-dict form (controller-file metadata); the damping ratio only at order 2."""
+        data = asdict(self)
+        if self.order == 1:
+            del data["damping_ratio"]
+        return data
+
+    @classmethod
+    def from_metadata(cls, metadata: Mapping[str, Any]) -> "ActuatorLag | None":
+        """The actuator a controller file was designed for (``metadata.synthesis.actuator``), None: ideal."""
+        data = (metadata.get("synthesis") or {}).get("actuator")
+        return None if data is None else cls(**data)
+
+    def state_space(self) -> StateSpace:
+        """The lag from the command u [N] to the force F [N].
+
+        States: F (order 1); ``[F, F' / w]`` (order 2, both in N: a well-scaled realization).
+        """
+        w = 2.0 * math.pi * self.bandwidth_hz
+        if self.order == 1:
+            return StateSpace(np.array([[-w]]), np.array([[w]]), np.array([[1.0]]), np.zeros((1, 1)))
+        A = np.array([[0.0, w], [-w, -2.0 * self.damping_ratio * w]])
+        return StateSpace(A, np.array([[0.0], [w]]), np.array([[1.0, 0.0]]), np.zeros((1, 1)))
+
+
+def actuator_problem(bandwidth_hz: float, order: int, damping_ratio: float) -> tuple[str, str] | None:
+    """The first invalid field of an actuator lag as ``(field, explanation)``, or None."""
+    if not (math.isfinite(bandwidth_hz) and bandwidth_hz > 0.0):
+        return "bandwidth_hz", f"must be > 0 (leave the actuator out for no lag), got {bandwidth_hz}"
+    if order not in ACTUATOR_ORDERS:
+        return "order", f"expected 1 or 2, got {order}"
+    if not (math.isfinite(damping_ratio) and damping_ratio > 0.0):
+        return "damping_ratio", f"must be > 0, got {damping_ratio}"
+    return None
+
+
+def actuated_car(vehicle: VehicleParameters, c0_n_s_per_m: float | None = None,
+                 actuator: ActuatorLag | None = None) -> StateSpace:
+    """The car whose suspension force is ``c0``'s damping plus u, through the actuator when it has a lag.
+
+    Without an actuator (ideal) it is :func:`quarter_car` with damping c0 exactly. With one, the
+    actuator gives the whole force, ``F = Act(s) (u - c0 z_def')``, since the controller sends its
+    whole request (its ``-c0 z_def'`` part included) to the actuator: the car without a damper,
+    its force input from the actuator's state.
+
+    Parameters
+    ----------
+    vehicle : VehicleParameters
+        The car.
+    c0_n_s_per_m : float, optional
+        Damping of the model (default ``vehicle.damping_n_s_m``).
+    actuator : ActuatorLag, optional
+        The actuator's lag (None: ideal).
+
+    Returns
+    -------
+    StateSpace
+        Inputs ``[z_r, u]``, outputs ``[z_s, z_def, z_s'', z_us]``, state ``[z_s, z_s', z_us, z_us', x_act]``
+        (``x_act``: the lag's states over k, the first F / k [m]). The outputs do not depend on u directly.
+    """
+    if actuator is None:
+        return quarter_car(vehicle, c0_n_s_per_m)
+    c0 = vehicle.damping_n_s_m if c0_n_s_per_m is None else float(c0_n_s_per_m)
+    car, lag = quarter_car(vehicle, 0.0), actuator.state_space()
+    # The lag's states in metres, F / k (the spring's deflection for that force): of the size
+    # of the car's states, which the synthesis's numerical scalings assume (lmi.NUMERICAL_SCALINGS).
+    k = vehicle.spring_stiffness_n_m
+    lag = StateSpace(lag.A, lag.B / k, lag.C * k, lag.D)
+    na = lag.n_states
+    rate_row = np.array([[0.0, 1.0, 0.0, -1.0]])  # z_def' = z_s' - z_us'
+    b_r, b_u = car.B[:, :1], car.B[:, 1:]
+    A = np.block([[car.A, b_u @ lag.C], [-c0 * lag.B @ rate_row, lag.A]])
+    B = np.block([[b_r, np.zeros((4, 1))], [np.zeros((na, 1)), lag.B]])
+    C = np.hstack([car.C, car.D[:, 1:] @ lag.C])
+    D = np.hstack([car.D[:, :1], np.zeros((car.C.shape[0], 1))])
+    return StateSpace(A, B, C, D)
+
+
+def passive_loop(vehicle: VehicleParameters, actuator: ActuatorLag | None = None) -> StateSpace:
+    """The passive car (damping c), input z_r, outputs ``[z_s, z_def, z_s'', z_us]``.
+
+    With ``actuator`` the passive law ``-c z_def'`` is applied through that actuator's lag.
+    """
+    car = actuated_car(vehicle, None, actuator)
     return StateSpace(car.A, car.B[:, :1], car.C, car.D[:, :1])
 
 
@@ -129,7 +243,7 @@ def measured_rows(inputs: Sequence[str]) -> list[int]:
 
 
 def controller_loop(vehicle: VehicleParameters, controller: StateSpace, c0_n_s_per_m: float,
-                    inputs: Sequence[str] = ("deflection_m",)) -> StateSpace:
+                    inputs: Sequence[str] = ("deflection_m",), actuator: ActuatorLag | None = None) -> StateSpace:
     """Closed loop of the car with ``u = u_hinf - c0 z_def'`` and ``u_hinf = K y``.
 
     The ``-c0 z_def'`` part is exactly a damper c0, so the loop is the car with damping c0
@@ -146,13 +260,16 @@ def controller_loop(vehicle: VehicleParameters, controller: StateSpace, c0_n_s_p
     inputs : sequence of str
         The controller's inputs, in order (:data:`CONTROLLER_INPUTS`); the default is the
         deflection alone (a version-1 controller file).
+    actuator : ActuatorLag, optional
+        The actuator's lag between the controller's output and the force (None: ideal;
+        :func:`actuated_car`).
 
     Returns
     -------
     StateSpace
-        Input z_r, outputs ``[z_s, z_def, z_s'', z_us]``, state ``[x_p, x_k]``.
+        Input z_r, outputs ``[z_s, z_def, z_s'', z_us]``, state ``[x_p, x_k]`` (x_p with the actuator's states).
     """
-    car = quarter_car(vehicle, c0_n_s_per_m)
+    car = actuated_car(vehicle, c0_n_s_per_m, actuator)
     return feedback_loop(car, controller, measured_row=measured_rows(inputs))
 
 

@@ -79,12 +79,13 @@ def main(args: Sequence[str] | None = None) -> int:
     print(f"  solver {result.solve_time_s * 1e3:.1f} ms, modelling {result.setup_time_s * 1e3:.1f} ms; "
           f"fastest controller pole {result.conditioning['max_controller_pole_rad_s']:.4g} rad/s")
     passive = passive_terms(spec.vehicle)
-    print("  criterion terms (controller / passive):")
+    print("  criterion terms (controller / passive)"
+          + (f", through the {spec.actuator.bandwidth_hz:g} Hz actuator:" if spec.actuator else ":"))
     print("    " + "  ".join(f"{n:>14s}" for n in ("vertex", *TERM_NAMES)))
     print("    " + "  ".join(f"{s:>14s}" for s in ("passive", *(f"{t:.5g}" for t in passive))))
     for vertex, rho in zip(controllers.vertices, controllers.metadata["vertex_rho"]):
         terms = controller_terms(spec.vehicle, vertex.continuous, controllers.c0_n_s_per_m,
-                                 controllers.inputs)
+                                 controllers.inputs, spec.actuator)
         label = f"rho=({rho[0]:.2f},{rho[1]:.2f})"
         print("    " + "  ".join(f"{s:>14s}" for s in (label, *(f"{t:.5g} ({t / p:.3f})" for t, p in zip(terms, passive)))))
     check = controllers.metadata.get("verification")

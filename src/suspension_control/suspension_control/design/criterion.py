@@ -17,7 +17,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from suspension_core.linear_models import OUTPUT_NAMES, controller_loop, passive_loop
+from suspension_core.linear_models import OUTPUT_NAMES, ActuatorLag, controller_loop, passive_loop
 from suspension_core.state_space import StateSpace
 from suspension_core.vehicle import VehicleParameters
 
@@ -63,9 +63,10 @@ def criterion_terms(loop: StateSpace, step_hz: float = FREQUENCY_STEP_HZ) -> np.
     return np.array([band_integral(loop, out, lo, hi, step_hz) for _, out, lo, hi in TERMS])
 
 
-def passive_terms(vehicle: VehicleParameters) -> np.ndarray:
-    """The passive car's I terms: the baseline every report shows."""
-    return criterion_terms(passive_loop(vehicle))
+def passive_terms(vehicle: VehicleParameters, actuator: ActuatorLag | None = None) -> np.ndarray:
+    """The passive car's I terms: the baseline every report shows (with ``actuator``: the
+    passive law applied through that actuator's lag)."""
+    return criterion_terms(passive_loop(vehicle, actuator))
 
 
 def normalized_criterion(terms: np.ndarray, v: Sequence[float], normalizer: np.ndarray | None = None) -> np.ndarray:
@@ -216,6 +217,7 @@ def grid_study(point_function: Callable, args: tuple, names: tuple[str, str], va
 
 
 def controller_terms(vehicle: VehicleParameters, controller: StateSpace, c0_n_s_per_m: float,
-                     inputs: Sequence[str] = ("deflection_m",)) -> np.ndarray:
-    """I terms of the car with ``u = K y - c0 z_def'`` (y: the measurements ``inputs``)."""
-    return criterion_terms(controller_loop(vehicle, controller, c0_n_s_per_m, inputs))
+                     inputs: Sequence[str] = ("deflection_m",), actuator: ActuatorLag | None = None) -> np.ndarray:
+    """I terms of the car with ``u = K y - c0 z_def'`` (y: the measurements ``inputs``), through
+    ``actuator``'s lag when given (:func:`suspension_core.linear_models.controller_loop`)."""
+    return criterion_terms(controller_loop(vehicle, controller, c0_n_s_per_m, inputs, actuator))

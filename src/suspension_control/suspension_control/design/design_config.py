@@ -14,7 +14,7 @@ in p and the vertex design covers every p in between (docs/method.md Sections 3 
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -24,7 +24,7 @@ from suspension_core.controller_file import ControllerVertex, VertexControllerSe
 from suspension_core.discretize import METHODS, discretize
 from suspension_core.errors import ConfigError
 from suspension_core.fields import MappingFields, finite_number
-from suspension_core.linear_models import controller_loop
+from suspension_core.linear_models import ActuatorLag, actuator_problem, controller_loop
 from suspension_core.paths import resolve_path
 from suspension_core.polytope import polytope_weights, vertex_coordinates
 from suspension_core.state_space import StateSpace
@@ -46,8 +46,11 @@ LINEAR_KEYS: tuple[str, str] = ("at_min", "at_max")
 #: (``interpolated``, :mod:`.interpolated`).
 LPV_METHODS: tuple[str, ...] = ("polytopic", "interpolated")
 #: The fields of a design file's ``design:`` mapping.
-DESIGN_FIELDS: tuple[str, ...] = ("name", "vehicle_file", "rho", "scheduling", "weights", "measurement", "synthesis",
-                                  "discretization", "output")
+DESIGN_FIELDS: tuple[str, ...] = ("name", "vehicle_file", "rho", "scheduling", "weights", "measurement", "actuator",
+                                  "synthesis", "discretization", "output")
+#: The scheduled factor on the control weight W_u (``design.scheduling.u_gain_factor``, an
+#: interpolated design only): the semi-active LPV's W_u(p) (docs/design.md, "Semi-active LPV").
+U_GAIN_FACTOR = "u_gain_factor"
 
 
 @dataclass(frozen=True)
@@ -74,7 +77,10 @@ class DesignSpec:
     source : str
         The design file.
     linear : dict
-        The rho values linear in the single scheduling parameter: ``{rho: (at_min, at_max)}``.
+        The rho values linear in the single scheduling parameter: ``{rho: (at_min, at_max)}``;
+        also ``u_gain_factor`` (a factor on ``weights.u_gain``) when it is scheduled.
+    actuator : ActuatorLag or None
+        The actuator's lag between the controller's output and the car's force (None: ideal).
     """
 
     name: str
@@ -92,16 +98,35 @@ class DesignSpec:
     sensors: SensorModel = field(default_factory=SensorModel)
     lpv_method: str = "polytopic"
     levels: str = "common"
+    actuator: ActuatorLag | None = None
+
+    def _linear_at(self, name: str, point: Mapping[str, float]) -> float:
+        """The value at ``point`` of the quantity ``name`` of :attr:`linear`."""
+        at_min, at_max = self.linear[name]
+        (parameter, (low, high)), = self.parameters.items()
+        s = (float(point[parameter]) - low) / (high - low)
+        # (1 - s) a + s b: exactly a and b at the bounds (a + s (b - a) is not, and the
+        # relaxed synthesis is sensitive enough for a rounding error to change the design).
+        return (1.0 - s) * at_min + s * at_max
+
+    def weights_at(self, point: Mapping[str, float]) -> WeightParameters:
+        """The weights at a scheduling point: :attr:`weights`, W_u times ``u_gain_factor`` when scheduled."""
+        if U_GAIN_FACTOR not in self.linear:
+            return self.weights
+        return replace(self.weights, u_gain=self.weights.u_gain * self._linear_at(U_GAIN_FACTOR, point))
+
+    def plant_at(self, point: Mapping[str, float]):
+        """The generalized plant at a scheduling point ``{name: value}``."""
+        rho1, rho2 = self.rho_at(point)
+        return generalized_plant(self.vehicle, self.weights_at(point), rho1, rho2, self.c0_n_s_per_m, self.sensors,
+                                 self.actuator)
 
     def rho_at(self, point: Mapping[str, float]) -> tuple[float, float]:
         """(rho1, rho2) at a scheduling point ``{name: value}``."""
         values = dict(point)
-        for name, (at_min, at_max) in self.linear.items():
-            (parameter, (low, high)), = self.parameters.items()
-            s = (float(point[parameter]) - low) / (high - low)
-            # (1 - s) a + s b: exactly a and b at the bounds (a + s (b - a) is not, and the
-            # relaxed synthesis is sensitive enough for a rounding error to change the design).
-            values[name] = (1.0 - s) * at_min + s * at_max
+        for name in self.linear:
+            if name != U_GAIN_FACTOR:
+                values[name] = self._linear_at(name, point)
         for name, rule in self.fixed.items():
             if rule != COMPLEMENT:
                 values[name] = float(rule)
@@ -150,6 +175,7 @@ def load_design(path: str | Path) -> DesignSpec:
                                         field="design.vehicle_file"))
     weights = WeightParameters.from_mapping(_block(design, "weights"), source=source, prefix="design.weights")
     sensors = SensorModel.from_mapping(_block(design, "measurement"), source=source, prefix="design.measurement")
+    actuator = _load_actuator(design.data.get("actuator"), source)
     scheduling = _load_scheduling(design)
     gamma_relaxation, levels = _load_synthesis(_block(design, "synthesis"), source)
     sample_time_s, discretization = _load_discretization(_block(design, "discretization"), source)
@@ -158,7 +184,7 @@ def load_design(path: str | Path) -> DesignSpec:
                       fixed=scheduling.fixed, gamma_relaxation=gamma_relaxation, sample_time_s=sample_time_s,
                       discretization=discretization, output=(path.parent / output).resolve() if output else None,
                       source=source, c0_n_s_per_m=vehicle.damping_n_s_m, linear=scheduling.linear,
-                      sensors=sensors, lpv_method=scheduling.method, levels=levels)
+                      sensors=sensors, lpv_method=scheduling.method, levels=levels, actuator=actuator)
 
 
 def _block(design: MappingFields, name: str) -> Any:
@@ -242,6 +268,16 @@ def _load_scheduling_box(data: Any, source: str) -> _Scheduling:
                               f"expected a number, {{at_min: <number>, at_max: <number>}} (linear in the "
                               f"scheduling parameter) or '{COMPLEMENT}' (rho2 only, with rho1 scheduled), "
                               f"got {rule!r}")
+    sched.used.add(U_GAIN_FACTOR)
+    factor = sched.data.get(U_GAIN_FACTOR)
+    if factor is not None:
+        where = f"design.scheduling.{U_GAIN_FACTOR}"
+        if method != "interpolated":
+            raise ConfigError(source, where, "needs method: interpolated (the polytopic LMI needs one D12, i.e. "
+                                             "one W_u, at every vertex)")
+        if not isinstance(factor, Mapping):
+            raise ConfigError(source, where, f"expected {{at_min: <number>, at_max: <number>}}, got {factor!r}")
+        linear[U_GAIN_FACTOR] = _linear_rho(factor, len(parameters), source, where)
     sched.finish()
     unused = [key for key in parameters if key not in RHO_NAMES and not linear]
     if unused:
@@ -281,6 +317,20 @@ def _linear_rho(data: Mapping, n_parameters: int, source: str, where: str) -> tu
     return at_min, at_max
 
 
+def _load_actuator(data: Any, source: str) -> ActuatorLag | None:
+    """``design.actuator``: the actuator's lag (:class:`~suspension_core.linear_models.ActuatorLag`), None: ideal."""
+    if data is None:
+        return None
+    fields = MappingFields(data, source, "design.actuator")
+    values = {"bandwidth_hz": fields.number("bandwidth_hz"), "order": fields.integer("order", 1),
+              "damping_ratio": fields.number("damping_ratio", 0.7)}
+    fields.finish()
+    problem = actuator_problem(**values)
+    if problem is not None:
+        raise ConfigError(source, f"design.actuator.{problem[0]}", problem[1])
+    return ActuatorLag(**values)
+
+
 def _load_synthesis(data: Any, source: str) -> tuple[float, str]:
     """``design.synthesis``: ``(gamma_relaxation, levels)``."""
     synthesis = MappingFields(data, source, "design.synthesis")
@@ -317,10 +367,7 @@ def synthesize_design(spec: DesignSpec) -> tuple[VertexControllerSet, SynthesisR
     bounds = np.array([spec.parameters[k] for k in names], dtype=float).reshape(-1, 2)
     corners = vertex_coordinates(bounds)
 
-    def plant_at(point: Mapping[str, float]):
-        rho1, rho2 = spec.rho_at(point)
-        return generalized_plant(spec.vehicle, spec.weights, rho1, rho2, spec.c0_n_s_per_m, spec.sensors)
-
+    plant_at = spec.plant_at
     plants = [plant_at(dict(zip(names, corner))) for corner in corners]
     check = None
     if spec.lpv_method == "interpolated":
@@ -345,7 +392,9 @@ def synthesize_design(spec: DesignSpec) -> tuple[VertexControllerSet, SynthesisR
         synthesis["vertex_gammas"] = result.conditioning.get("vertex_gammas")
     if spec.sensors != SensorModel():  # only when used, so the hashes of the other designs are unchanged
         synthesis["measurement"] = spec.sensors.to_dict()
-    metadata = {
+    if spec.actuator is not None:  # idem; in the hashed metadata (ActuatorLag.from_metadata reads it)
+        synthesis["actuator"] = spec.actuator.to_dict()
+    metadata: dict[str, Any] = {
         "vehicle": spec.vehicle.to_dict(),
         "weights": spec.weights.to_dict(),
         "scheduling": spec.scheduling_metadata(),
@@ -403,7 +452,7 @@ def _synthesize_interpolated(spec: DesignSpec, names, bounds, plants, plant_at):
         raise ConfigError(spec.source, "design.scheduling", f"interpolated design rejected: {exc}") from exc
     vertices = output_blend_vertices([r.controllers[0] for r in vertex_results])
     physical = [controller_loop(spec.vehicle, implemented_controller(v, spec.sensors), spec.c0_n_s_per_m,
-                                spec.sensors.inputs).A for v in vertices]
+                                spec.sensors.inputs, spec.actuator).A for v in vertices]
     (name,) = names
     low, high = float(bounds[0, 0]), float(bounds[0, 1])
     try:

@@ -14,7 +14,7 @@ import numpy as np
 
 from suspension_core.controller_file import VertexControllerSet
 from suspension_core.discretize import discretize, sampled_loop, spectral_radius
-from suspension_core.linear_models import controller_loop, measured_rows, quarter_car
+from suspension_core.linear_models import ActuatorLag, actuated_car, controller_loop, measured_rows
 from suspension_core.state_space import StateSpace
 
 from .criterion import TERM_NAMES, criterion_terms
@@ -37,7 +37,9 @@ def compare(controllers: VertexControllerSet, rho_values: np.ndarray, delay_samp
     """
     vehicle = controllers.vehicle()
     T = controllers.sample_time_s
-    car = quarter_car(vehicle, controllers.c0_n_s_per_m)
+    # The actuator the file was designed for (its lag sampled with the car, ZOH), if any.
+    actuator = ActuatorLag.from_metadata(controllers.metadata)
+    car = actuated_car(vehicle, controllers.c0_n_s_per_m, actuator)
     # The sampled loop reads an acceleration input as the plant produces it, under the force
     # of the previous sample (discretize.sampled_loop); the continuous one, instantaneously.
     rows = measured_rows(controllers.inputs)
@@ -63,7 +65,7 @@ def compare(controllers: VertexControllerSet, rho_values: np.ndarray, delay_samp
                 kd = controllers.blended(point, form="discrete")
             else:
                 kd = discretize(kc, T, controllers.discretization)
-            loop_c = controller_loop(vehicle, kc, controllers.c0_n_s_per_m, controllers.inputs)
+            loop_c = controller_loop(vehicle, kc, controllers.c0_n_s_per_m, controllers.inputs, actuator)
             loop_d = sampled_loop(car, kd, T, rows, delay_samples=delay_samples)
             worst_radius = max(worst_radius, spectral_radius(loop_d.A))
             gc = np.abs(frequency_response(loop_c, 2 * np.pi * f)[:, :, 0])

@@ -21,7 +21,7 @@ import numpy as np
 
 from suspension_core.errors import ConfigError
 from suspension_core.fields import MappingFields
-from suspension_core.linear_models import CONTROLLER_INPUTS, measured_rows, quarter_car
+from suspension_core.linear_models import CONTROLLER_INPUTS, ActuatorLag, actuated_car, measured_rows
 from suspension_core.state_space import StateSpace
 from suspension_core.vehicle import VehicleParameters
 
@@ -225,7 +225,7 @@ class SensorModel:
 class GeneralizedPlant:
     """``P = [A, B1, B2; C1, D11, D12; C2, D21, D22]`` with w = [w1, w2, ...], z = [z1, z2, z3].
 
-    State ``[z_s, z_s', z_us, z_us', x_Wzs, x_Wzdef, <sensor filters>, <load weight>]`` (SI);
+    State ``[z_s, z_s', z_us, z_us', <actuator>, x_Wzs, x_Wzdef, <sensor filters>, <load weight>]`` (SI);
     w = [road, deflection noise, (acceleration noise), (load)]; u = u_hinf in N;
     y = the filtered measurements (see :class:`SensorModel`).
     """
@@ -291,7 +291,8 @@ def implemented_controller(controller: StateSpace, sensors: SensorModel) -> Stat
 
 
 def generalized_plant(vehicle: VehicleParameters, weights: WeightParameters, rho1: float, rho2: float,
-                      c0_n_s_per_m: float | None = None, sensors: SensorModel | None = None) -> GeneralizedPlant:
+                      c0_n_s_per_m: float | None = None, sensors: SensorModel | None = None,
+                      actuator: ActuatorLag | None = None) -> GeneralizedPlant:
     """Build P(rho) of docs/method.md Section 3 in SI.
 
     Parameters
@@ -306,6 +307,10 @@ def generalized_plant(vehicle: VehicleParameters, weights: WeightParameters, rho
         Damping of the synthesis model (default the passive damping c).
     sensors : SensorModel, optional
         What is measured (default: z_def alone, unfiltered: the method's plant).
+    actuator : ActuatorLag, optional
+        The actuator's lag between the controller's output and the car's force
+        (:func:`suspension_core.linear_models.actuated_car`: it carries the whole request
+        ``u_hinf - c0 z_def'``); its states follow the car's. Default: ideal, the method's plant.
 
     Returns
     -------
@@ -314,21 +319,22 @@ def generalized_plant(vehicle: VehicleParameters, weights: WeightParameters, rho
     """
     sensors = SensorModel() if sensors is None else sensors
     w = weights.in_si()
-    car = quarter_car(vehicle, c0_n_s_per_m)
+    car = actuated_car(vehicle, c0_n_s_per_m, actuator)
+    nc = car.n_states  # 4, and the actuator's states
     w_zs, w_zdef = 2.0 * math.pi * w.zs_cutoff_hz, 2.0 * math.pi * w.zdef_cutoff_hz
     with_load = w.load_gain > 0.0
-    n = 6 + sensors.n_filter_states + int(with_load)
+    n = nc + 2 + sensors.n_filter_states + int(with_load)
     n_w = 2 + int(sensors.chassis_acceleration) + int(with_load)
     n_y = len(sensors.inputs)
     A = np.zeros((n, n))
-    A[:4, :4] = car.A
+    A[:nc, :nc] = car.A
     # First-order weight filters x_w' = -w x_w + w signal, output gain * rho * x_w.
-    A[4, 4], A[4, :4] = -w_zs, w_zs * car.C[0]
-    A[5, 5], A[5, :4] = -w_zdef, w_zdef * car.C[1]
+    A[nc, nc], A[nc, :nc] = -w_zs, w_zs * car.C[0]
+    A[nc + 1, nc + 1], A[nc + 1, :nc] = -w_zdef, w_zdef * car.C[1]
     B1 = np.zeros((n, n_w))
-    B1[:4, 0] = car.B[:, 0] * w.road_gain
+    B1[:nc, 0] = car.B[:, 0] * w.road_gain
     B2 = np.zeros((n, 1))
-    B2[:4, 0] = car.B[:, 1]
+    B2[:nc, 0] = car.B[:, 1]
     D21 = np.zeros((n_y, n_w))
     D21[0, 1] = w.noise_gain
     # The sensor filter F (sensor_filter: the controller file holds K F), driven by the car's
@@ -337,9 +343,9 @@ def generalized_plant(vehicle: VehicleParameters, weights: WeightParameters, rho
     rows = measured_rows(sensors.inputs)
     cs, ds = car.C[rows], car.D[rows, 1:]
     nf = f.n_states
-    filt = slice(6, 6 + nf)
-    A[filt, :4], A[filt, filt], B2[filt] = f.B @ cs, f.A, f.B @ ds
-    C2 = np.hstack([f.D @ cs, np.zeros((n_y, 2)), f.C, np.zeros((n_y, n - 6 - nf))])
+    filt = slice(nc + 2, nc + 2 + nf)
+    A[filt, :nc], A[filt, filt], B2[filt] = f.B @ cs, f.A, f.B @ ds
+    C2 = np.hstack([f.D @ cs, np.zeros((n_y, 2)), f.C, np.zeros((n_y, n - nc - 2 - nf))])
     if np.any(f.D @ ds != 0.0):
         raise ValueError("the sensor filter passes u straight to y (D22 != 0)")
     if sensors.chassis_acceleration:
@@ -347,7 +353,7 @@ def generalized_plant(vehicle: VehicleParameters, weights: WeightParameters, rho
     if with_load:
         # A force on the chassis only (the payload's weight): through z_s'' into the car and the
         # sensor filter, like u but without the reaction on the wheel.
-        k = 6 + nf
+        k = nc + 2 + nf
         wl = 2.0 * math.pi * w.load_cutoff_hz
         A[k, k], B1[k, n_w - 1] = -wl, wl
         A[1, k] = w.load_gain / vehicle.sprung_mass_kg
@@ -355,8 +361,8 @@ def generalized_plant(vehicle: VehicleParameters, weights: WeightParameters, rho
         in_signals = np.array([w.load_gain / vehicle.sprung_mass_kg if car_row == 2 else 0.0 for car_row in rows])
         A[filt, k] = f.B @ in_signals
     C1 = np.zeros((3, n))
-    C1[0, 4] = w.zs_gain * rho1
-    C1[1, 5] = w.zdef_gain * rho2
+    C1[0, nc] = w.zs_gain * rho1
+    C1[1, nc + 1] = w.zdef_gain * rho2
     D12 = np.array([[0.0], [0.0], [w.u_gain]])
     return GeneralizedPlant(A=A, B1=B1, B2=B2, C1=C1, D11=np.zeros((3, n_w)), D12=D12, C2=C2, D21=D21,
                             D22=np.zeros((n_y, 1)), length_unit_m=weights.units.length_unit_m)
