@@ -15,6 +15,8 @@ REPO = Path(__file__).resolve().parents[3]
 
 
 @pytest.mark.parametrize("name", ["lti_comfort", "lti_roadholding", "lpv",
+                                  # Designed for a 20 Hz actuator; the semi-active LPV (W_u scheduled).
+                                  "lti_comfort_20hz", "semi_lpv",
                                   # The full vehicle's corners, one design per axle.
                                   "full_vehicle/front_lti_comfort", "full_vehicle/rear_lti_comfort",
                                   "full_vehicle/front_lpv", "full_vehicle/rear_lpv"])
