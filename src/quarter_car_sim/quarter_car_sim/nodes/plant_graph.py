@@ -25,6 +25,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerGuardCondition
 from rosgraph_msgs.msg import Clock
 
+from quarter_car_sim.actuator import ActuatorFile, load_actuator_file
 from quarter_car_sim.pacing import (LOCKSTEP, REALTIME, MonotonicClock, Pacer, PacingFailure, PacingSettings,
                                     RecorderTracker, Sample)
 from suspension_core.cli import EXIT_FAILURE, EXIT_OK, print_error
@@ -80,6 +81,10 @@ PACING_PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec("force_bound_n", 3000.0, "Actuator force bound |F| [N]", 1.0, 1.0e6, runtime=False),
     ParameterSpec("actuator_bandwidth_hz", 0.0, "Actuator first-order lag bandwidth [Hz]; 0: no lag", 0.0, 1.0e4,
                   runtime=False),
+    ParameterSpec("actuator_file", "", "Actuator file (actuator: block; e.g. config/vehicle/actuator_active_20hz.yaml, "
+                  "actuator_semi_active.yaml): an active actuator's bound, lag and power, or a semi-active damper, "
+                  "in place of force_bound_n and actuator_bandwidth_hz; empty: the ideal actuator of those two",
+                  runtime=False),
     ParameterSpec("duration_s", 0.0, "Simulated duration [s]; 0: the scenario's", 0.0, 86400.0, runtime=False),
 )
 CLOCK_TOPIC_PARAMETER = ParameterSpec("clock_topic", "/clock", "Clock topic", runtime=False)
@@ -108,6 +113,20 @@ def decode_command(taken: Any, slot: int = 0) -> Any:
         return Command(taken.measurement_sequence, taken.force_n, slot) if slot else taken
     values = _UNPACK_COMMAND(taken)
     return Command(values[_COMMAND_SEQUENCE], values[_COMMAND_FORCE], slot)
+
+
+def actuator_file_parameter(values: dict[str, Any], program: str) -> ActuatorFile | None:
+    """The actuator file of parameter ``actuator_file`` (None when empty: the ideal actuator of the parameters).
+
+    ParameterError when ``actuator_bandwidth_hz`` is set too (the file's lag would replace it);
+    ConfigError naming the file and field for a bad file.
+    """
+    if not values["actuator_file"]:
+        return None
+    if values["actuator_bandwidth_hz"] > 0.0:
+        raise ParameterError("actuator_bandwidth_hz", "is replaced by actuator_file: give the lag there "
+                             "(bandwidth_hz) and leave this 0", program)
+    return load_actuator_file(path_parameter(values, "actuator_file", program))
 
 
 class RunFailure(NodeFailure):

@@ -22,8 +22,9 @@ from __future__ import annotations
 import sys
 from typing import Any
 
-from quarter_car_sim.actuator import Actuator, ActuatorLimits
-from quarter_car_sim.nodes.plant_graph import CLOCK_TOPIC_PARAMETER, PACING_PARAMETERS, PlantGraph, path_parameter, run
+from quarter_car_sim.actuator import make_actuator
+from quarter_car_sim.nodes.plant_graph import (CLOCK_TOPIC_PARAMETER, PACING_PARAMETERS, PlantGraph,
+                                               actuator_file_parameter, path_parameter, run)
 from quarter_car_sim.pacing import Corner, Sample
 from quarter_car_sim.plant import BACKEND_CLASSES, make_backend
 from quarter_car_sim.scenario import load_scenario
@@ -80,10 +81,10 @@ class PlantNode(PlantGraph):
         except (ImportError, ValueError, TypeError) as exc:  # e.g. mujoco missing, a bad option
             raise ParameterError("backend", f"cannot build {p['backend']!r}: {exc}", PROGRAM) from None
         settings = self._timing(p, self.backend.sample_time_s, self.scenario.duration_s)
-        limits = ActuatorLimits(force_bound_n=p["force_bound_n"], bandwidth_hz=p["actuator_bandwidth_hz"],
-                                failsafe_damping_n_s_m=self.vehicle.damping_n_s_m,
-                                resume_ramp_time_s=p["resume_ramp_time_s"])
-        self.actuator = Actuator(limits, self.dt_s)
+        self.actuator = make_actuator(actuator_file_parameter(p, PROGRAM), self.dt_s,
+                                      failsafe_damping_n_s_m=self.vehicle.damping_n_s_m,
+                                      resume_ramp_time_s=p["resume_ramp_time_s"], force_bound_n=p["force_bound_n"],
+                                      bandwidth_hz=p["actuator_bandwidth_hz"])
         self.actuators = [self.actuator]
         self._meas_pub = self.create_publisher(PlantMeasurement, p["measurement_topic"], SAMPLE_QOS)
         # Measurements and the clock go out serialized: one struct call each (suspension_ros.wire).

@@ -28,9 +28,9 @@ from __future__ import annotations
 import sys
 from typing import Any
 
-from quarter_car_sim.actuator import Actuator, ActuatorLimits
+from quarter_car_sim.actuator import make_actuator
 from quarter_car_sim.nodes.plant_graph import (CLOCK_TOPIC_PARAMETER, PACING_PARAMETERS, PlantGraph, RunFailure,
-                                               path_parameter, run)
+                                               actuator_file_parameter, path_parameter, run)
 from quarter_car_sim.pacing import VehicleCorners, VehicleSample
 from quarter_car_sim.two_track import load_two_track_scenario
 from suspension_core.errors import ConfigError
@@ -106,10 +106,10 @@ class VehiclePlantNode(PlantGraph):
             # What the vehicle's corners cannot be built into: the geometry (its linkage, its MuJoCo step).
             raise ParameterError("geometry_file", f"cannot build the full vehicle's corners: {exc}", PROGRAM) from None
         settings = self._timing(p, self.backend.sample_time_s, self.scenario.duration_s)
-        self.actuators = [Actuator(ActuatorLimits(force_bound_n=p["force_bound_n"],
-                                                  bandwidth_hz=p["actuator_bandwidth_hz"],
-                                                  failsafe_damping_n_s_m=corner.damping_n_s_m,
-                                                  resume_ramp_time_s=p["resume_ramp_time_s"]), self.dt_s)
+        actuator_file = actuator_file_parameter(p, PROGRAM)   # the same actuator at every corner
+        self.actuators = [make_actuator(actuator_file, self.dt_s, failsafe_damping_n_s_m=corner.damping_n_s_m,
+                                        resume_ramp_time_s=p["resume_ramp_time_s"], force_bound_n=p["force_bound_n"],
+                                        bandwidth_hz=p["actuator_bandwidth_hz"])
                           for corner in self.vehicle.corners]
         self.wait_for_chassis_subscribers = int(p["wait_for_chassis_subscribers"])
         self.corner_namespaces = namespaces
