@@ -271,7 +271,7 @@ class SaturationScheduler:
         self.shortfall_n = 0.0
 
     def shortfall(self, force_n: float, deflection_rate_m_s: float) -> float:
-        """``|F_request - F_damper|``: how far ``force_n`` is from the nearest force the damper gives at that rate [N]."""
+        """``|F_request - F_damper|``: how far ``force_n`` is from the damper's nearest force at that rate [N]."""
         damper = self.damper
         achievable = damper.force_n(damper.level_for_force(force_n, deflection_rate_m_s), deflection_rate_m_s)
         return abs(force_n - achievable)
