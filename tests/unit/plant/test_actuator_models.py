@@ -295,3 +295,27 @@ def test_a_semi_active_damper_on_either_backend_only_dissipates(backend):
         levels.append(damper.damper_level)
         state = sample.state
     assert min(levels) < 0.05 and max(levels) > 0.95 and damper.saturated_steps > 0
+
+
+def test_the_full_vehicle_takes_a_semi_active_damper_at_every_corner():
+    pytest.importorskip("mujoco")
+    from quarter_car_sim.models.full_vehicle_backend import FullVehicleBackend
+    from quarter_car_sim.pacing import VehicleCorners
+    from quarter_car_sim.two_track import load_two_track_scenario
+    from suspension_core.full_vehicle import CORNERS, load_full_vehicle
+
+    vehicle = load_full_vehicle(CONFIG / "vehicle" / "renault_scenic_full.yaml")
+    scenario = load_two_track_scenario(CONFIG / "scenarios" / "full_vehicle" / "speed_bump_10ms.yaml")
+    actuator_file = load_actuator_file(CONFIG / "vehicle" / "actuator_semi_active.yaml")
+    dampers = [actuator_file.build(DT, corner.damping_n_s_m) for corner in vehicle.corners]
+    car = VehicleCorners(FullVehicleBackend(vehicle, scenario.wheel_roads(vehicle.wheelbase_m)), dampers, CORNERS)
+    sample = car.reset()
+    for k in range(int(round(scenario.duration_s / DT))):
+        rates = [corner.state.deflection_rate_m_s for corner in sample.corners]
+        sample = car.advance([-15000.0 * v + 200.0 if k % 50 else None for v in rates], [False] * 4)
+        for corner, v in zip(sample.corners, rates):
+            soft, hard = LINEAR.force_range_n(v)
+            assert corner.applied_force_n * v <= 0.0 and min(soft, hard) - 1e-9 <= corner.applied_force_n
+            assert corner.applied_force_n <= max(soft, hard) + 1e-9
+    assert [d.failsafe_level for d in dampers] == [passive_level(LINEAR, c.damping_n_s_m) for c in vehicle.corners]
+    assert all(d.saturated_steps > 0 and d.failsafe_steps > 0 for d in dampers)
