@@ -10,8 +10,8 @@ Figures printed:
 
 - pingpong: round trips per second of a minimal rclpy ping-pong between two processes
   with the project's two sample types: the pinger publishes a PlantMeasurement and waits
-  for the ForceCommand answering it in a private wait set (the plant node's
-  SubscriptionWaiter), the responder answers from a subscription callback of the
+  for the ForceCommand answering it in a private wait set (the plant node's,
+  suspension_ros.waiting.SubscriptionWaiter), the responder answers from a subscription callback of the
   EventsExecutor (the executor the controller node runs), each with one reused message.
   That is the floor the nodes are compared with. Beside it, each lever measured on the
   same ping-pong: a fresh message per round trip, serialized (raw) take and publish on
@@ -171,9 +171,10 @@ def serve_pinger(steps: int, physics: str, raw: bool, fresh: bool, clock: bool) 
     from rclpy.signals import SignalHandlerGuardCondition
     from rosgraph_msgs.msg import Clock
 
-    from quarter_car_sim.nodes.plant_graph import CLOCK_QOS, SubscriptionWaiter
+    from quarter_car_sim.nodes.plant_graph import CLOCK_QOS
     from suspension_msgs.msg import ForceCommand, PlantMeasurement
     from suspension_ros.qos import SAMPLE_QOS
+    from suspension_ros.waiting import SubscriptionWaiter
 
     rclpy.init()
     node = rclpy.create_node("bench_lockstep_pinger")

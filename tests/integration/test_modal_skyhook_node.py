@@ -3,7 +3,8 @@
 The node runs as its own process (``ros2 run suspension_control modal_skyhook_node``); the test
 process publishes ChassisState and the four corners' PlantMeasurement of each sample and checks
 the four ForceCommand against :class:`suspension_core.modal_skyhook.ModalSkyhookLaw` (with the
-leaky-integrator heave estimate), and the fail-safe of a NaN or missing corner.
+leaky-integrator heave estimate), and the fail-safe of a NaN or missing corner. Composed with the
+vehicle plant in one process (``ros2 run suspension_control compose``), it answers every sample.
 """
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ pytestmark = pytest.mark.ros
 
 REPO = Path(__file__).resolve().parents[2]
 PARAMS = REPO / "config" / "nodes" / "controller" / "full_vehicle" / "modal_skyhook.yaml"
+PLANT_PARAMS = REPO / "config" / "nodes" / "plant" / "vehicle_mujoco.yaml"
 CORNERS = ("front_left", "front_right", "rear_left", "rear_right")
 
 
@@ -45,9 +47,9 @@ class VehicleStandIn:
                             for c in CORNERS]
         self.commands: dict[int, dict[int, object]] = {}
         self._cond = threading.Condition()
-        for index, corner in enumerate(CORNERS):
-            self.node.create_subscription(ForceCommand, f"/{corner}/suspension/force_command",
-                                          lambda msg, i=index: self._on_command(i, msg), qos)
+        self.command_subs = [self.node.create_subscription(ForceCommand, f"/{corner}/suspension/force_command",
+                                                           lambda msg, i=index: self._on_command(i, msg), qos)
+                             for index, corner in enumerate(CORNERS)]
         self.ChassisState, self.PlantMeasurement = ChassisState, PlantMeasurement
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
@@ -65,13 +67,12 @@ class VehicleStandIn:
             self._cond.notify_all()
 
     def wait_for_node(self, timeout_s: float = 30.0) -> None:
+        """Until every publisher here has matched the node's subscription and every subscription its publisher."""
         deadline = time.monotonic() + timeout_s
-        while not (all(p.get_subscription_count() >= 1 for p in self.corner_pubs)
-                   and self.chassis_pub.get_subscription_count() >= 1
-                   and all(self.node.count_publishers(f"/{c}/suspension/force_command") >= 1 for c in CORNERS)):
+        while not (all(p.get_subscription_count() >= 1 for p in [*self.corner_pubs, self.chassis_pub])
+                   and all(s.get_publisher_count() >= 1 for s in self.command_subs)):
             assert time.monotonic() < deadline, "modal_skyhook_node did not appear in the graph"
             time.sleep(0.05)
-        time.sleep(0.3)  # discovery both ways
 
     def publish(self, k: int, pitch_rate: float, roll_rate: float, rates, accels, skip: int | None = None) -> None:
         sec, nanosec = divmod(k * 1_000_000, 1_000_000_000)
@@ -158,6 +159,22 @@ def test_four_commands_per_sample_follow_the_law_with_a_fail_safe(start_process,
     assert proc.stop() == 0  # Ctrl-C: a clean stop
     out = proc.output()
     assert "153 updates, 2 in fail-safe" in out and "Traceback" not in out, out
+
+
+def test_in_a_composed_graph_it_answers_every_sample_of_the_vehicle_plant(start_process) -> None:
+    argv = ["ros2", "run", "suspension_control", "compose",
+            "--node", "vehicle_plant_node", "--params-file", str(PLANT_PARAMS),
+            "-p", "duration_s:=0.5", "-p", "wait_for_chassis_subscribers:=1",
+            "--node", "modal_skyhook_node", "--params-file", str(PARAMS)]
+    proc = start_process(argv, name="compose")
+    assert proc.wait(timeout=120) == 0, proc.output()
+    out = proc.output()
+    summary = next((line for line in out.splitlines() if "vehicle_plant_node: done:" in line), None)
+    assert summary is not None, out
+    for field in ("steps=500", "timeouts=0", "failsafe_steps=0", "controller_losses=0"):
+        assert f" {field} " in summary, summary
+    # Every sample answered by the law (the 500 steps' and the last measurement), none in fail-safe.
+    assert "modal_skyhook_node: 501 updates, 0 in fail-safe" in out and "Traceback" not in out, out
 
 
 @pytest.mark.parametrize("override, expect", [

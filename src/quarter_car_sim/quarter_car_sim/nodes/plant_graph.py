@@ -3,7 +3,7 @@
 The quarter car's plant node (:mod:`quarter_car_sim.nodes.plant_node`) and the full
 vehicle's (:mod:`quarter_car_sim.nodes.vehicle_plant_node`) are :class:`PlantGraph`
 subclasses: each builds what it simulates and publishes its samples; the command
-subscriptions and how they are waited on (:class:`SubscriptionWaiter`, or
+subscriptions and how they are waited on (:class:`suspension_ros.waiting.SubscriptionWaiter`, or
 :class:`ExecutorQueue` in a composed graph), the recorder's progress, waiting for the graph
 at start, ending the run when another graph publishes on the topics, the parameter
 services between steps, the summary line and the exit codes (:func:`run`) are here. The
@@ -19,7 +19,6 @@ from typing import Any, Callable, NamedTuple
 
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerGuardCondition
@@ -36,6 +35,7 @@ from suspension_msgs.msg import ForceCommand, PlantMeasurement, RecorderProgress
 from suspension_ros.node_runner import NodeFailure
 from suspension_ros.parameters import guard_changes
 from suspension_ros.qos import PROGRESS_QOS, SAMPLE_QOS
+from suspension_ros.waiting import SubscriptionWaiter
 from suspension_ros.wire import ENCAPSULATION, Unpacker, message_struct
 
 CLOCK_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=1)
@@ -145,83 +145,10 @@ def path_parameter(values: dict[str, Any], name: str, program: str) -> Path:
         raise ParameterError(name, exc.problem, program) from None
 
 
-class SubscriptionWaiter:
-    """Wait on one subscription (or several) without an executor, and take its messages one by one.
-
-    The one place that uses rclpy's private API: Jazzy's rclpy has its wait set only in
-    ``rclpy.impl.implementation_singleton``. The public ways measured worse (docs/plant.md,
-    "How commands are received"): waiting with ``spin_once(timeout)`` of a
-    SingleThreadedExecutor halves the lockstep throughput; the EventsExecutor keeps it,
-    but its ``spin_once(0)`` costs about 100 us even with nothing to take, and the
-    real-time loop, which takes what came once per step, runs late 2.5 to 4 times as often.
-    The wait wakes on a message, the timeout, or Ctrl-C / SIGTERM (the signal guard condition).
-
-    Parameters
-    ----------
-    node : Node
-        The node owning the subscriptions.
-    subscription : rclpy.subscription.Subscription, or a list of them
-        The subscription(s) to wait on (the full vehicle's: one per corner).
-    interrupt : SignalHandlerGuardCondition
-        Wakes the wait on Ctrl-C / SIGTERM.
-    decode : callable, or a list of them (one per subscription), optional
-        Applied to each message taken (a raw subscription's bytes): :meth:`take` returns what it gives.
-    """
-
-    def __init__(self, node: Node, subscription: Any, interrupt: SignalHandlerGuardCondition,
-                 decode: Callable[[Any], Any] | list[Callable[[Any], Any]] | None = None) -> None:
-        subscriptions = list(subscription) if isinstance(subscription, (list, tuple)) else [subscription]
-        decodes = list(decode) if isinstance(decode, (list, tuple)) else [decode] * len(subscriptions)
-        self._entries = [(sub.handle, sub.msg_type, sub.raw, d) for sub, d in zip(subscriptions, decodes)]
-        self._handles = [sub.handle for sub in subscriptions]
-        self._next = 0   # several subscriptions: taken from in turn, so that none starves
-        self._interrupt = interrupt
-        self._wait_set = _rclpy.WaitSet(len(subscriptions), 1, 0, 0, 0, 0, node.context.handle)
-
-    def wait(self, timeout_ns: int) -> bool:
-        """Block until a message may be taken, ``timeout_ns`` passed or Ctrl-C; True if one may."""
-        ws = self._wait_set
-        ws.clear_entities()
-        for handle in self._handles:
-            ws.add_subscription(handle)
-        ws.add_guard_condition(self._interrupt.handle)
-        ws.wait(timeout_ns)
-        return bool(ws.get_ready_entities("subscription"))
-
-    def take(self) -> Any:
-        """The next message, or None (never blocks)."""
-        entries = self._entries
-        if len(entries) == 1:
-            return self._take(*entries[0])
-        n = len(entries)
-        for j in range(n):
-            i = (self._next + j) % n
-            taken = self._take(*entries[i])
-            if taken is not None:
-                self._next = (i + 1) % n
-                return taken
-        return None
-
-    @staticmethod
-    def _take(handle: Any, msg_type: Any, raw: bool, decode: Callable[[Any], Any] | None) -> Any:
-        try:
-            info = handle.take_message(msg_type, raw)
-        except RuntimeError as exc:
-            # Ctrl-C or SIGTERM while pybind11 converts the arguments (a class and a bool, which
-            # cannot fail otherwise) surfaces as this RuntimeError instead of KeyboardInterrupt:
-            # it is the interrupt, and must stop the node like one (exit 0), not fail it.
-            if "Unable to convert call argument" in str(exc):
-                raise KeyboardInterrupt from None
-            raise
-        if info is None:
-            return None
-        return info[0] if decode is None else decode(info[0])
-
-
 class ExecutorQueue:
     """Composed graph: the messages of one subscription, received by the shared executor's callbacks.
 
-    The counterpart of :class:`SubscriptionWaiter` when the plant is one node of a
+    The counterpart of :class:`suspension_ros.waiting.SubscriptionWaiter` when the plant is one node of a
     one-process graph (``ros2 run suspension_control compose``): the controller and the
     recorder are callbacks of the same executor, so waiting for an answer means spinning
     that executor until the plant's own callback has put the answer here.
@@ -233,7 +160,7 @@ class ExecutorQueue:
     context : rclpy.context.Context
         Ends the waits on shutdown (Ctrl-C, SIGTERM).
     decode : callable
-        What :meth:`take` makes of a received item (the same as :meth:`SubscriptionWaiter.take`).
+        What :meth:`take` makes of a received item (as ``SubscriptionWaiter``'s ``decode``).
     """
 
     def __init__(self, executor: Any, context: Any, decode: Callable[[Any], Any]) -> None:

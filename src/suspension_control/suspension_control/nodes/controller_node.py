@@ -32,7 +32,6 @@ from typing import Any, Optional
 
 import rclpy
 from builtin_interfaces.msg import Time
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -49,6 +48,7 @@ from suspension_msgs.msg import ControllerStatus, ForceCommand, PlantMeasurement
 from suspension_ros.node_runner import run_node
 from suspension_ros.parameters import declare_table, guard_changes
 from suspension_ros.qos import SAMPLE_QOS
+from suspension_ros.waiting import SubscriptionWaiter
 from suspension_ros.wire import ENCAPSULATION, Unpacker, message_struct
 
 PROGRAM = "controller_node"
@@ -140,8 +140,10 @@ class ControllerNode(Node):
         # parameter services do can hold it up.
         self._reader_node = rclpy.create_node(self.get_name() + "_measurement_reader", context=self.context,
                                               namespace=self.get_namespace())
+        # Never called (no executor spins the helper node); lockstep takes the serialized bytes.
         self._reader = self._reader_node.create_subscription(
-            PlantMeasurement, self._values["measurement_topic"], lambda _msg: None, SAMPLE_QOS)
+            PlantMeasurement, self._values["measurement_topic"], lambda _msg: None, SAMPLE_QOS,
+            raw=self._mode == "lockstep" and self.LOCKSTEP_RAW)
         if self._mode == "lockstep":
             self._answering = threading.Thread(target=self._answer_lockstep, name="controller-lockstep", daemon=True)
             self._answering.start()
@@ -214,24 +216,8 @@ class ControllerNode(Node):
 
     def _answer_lockstep(self) -> None:
         """The lockstep answering thread: wait on the subscription, answer each measurement."""
-        handle, msg_type = self._reader.handle, self._reader.msg_type
-        wait_set = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, self.context.handle)
-        stop = self._stop_answering
-        answer = self._on_lockstep
-        raw = self.LOCKSTEP_RAW
-        try:
-            while not stop.is_set() and self.context.ok():
-                wait_set.clear_entities()
-                wait_set.add_subscription(handle)
-                wait_set.wait(_ANSWER_WAIT_NS)
-                while not stop.is_set():
-                    taken = handle.take_message(msg_type, raw)
-                    if taken is None:
-                        break
-                    answer(taken[0])
-        except Exception as exc:  # noqa: BLE001 - at shutdown the wait set may go invalid
-            if self.context.ok() and not stop.is_set():
-                self.get_logger().error(f"lockstep answering stopped: {exc!r}")
+        SubscriptionWaiter(self._reader_node, self._reader).serve(
+            self._on_lockstep, self._stop_answering, _ANSWER_WAIT_NS, report=self.get_logger().error)
 
     def _on_lockstep(self, taken: bytes | PlantMeasurement) -> None:
         """Answer one lockstep measurement: its serialized bytes (:attr:`LOCKSTEP_RAW`) or the message."""

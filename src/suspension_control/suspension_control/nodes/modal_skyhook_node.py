@@ -33,14 +33,15 @@ import math
 import sys
 import threading
 import time
+from functools import partial
 from typing import Any, Optional
 
 import rclpy
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 
 from suspension_control.runtime.strategies import LeakyIntegrator
-from suspension_core.full_vehicle import CORNERS, load_full_vehicle
+from suspension_core.full_vehicle import (DEFAULT_CORNER_NAMESPACES, corner_namespaces_problem, corner_topic,
+                                          load_full_vehicle)
 from suspension_core.modal_skyhook import ModalSkyhookLaw, load_modal_skyhook_parameters
 from suspension_core.parameters import ParameterError, ParameterSpec, ParameterTable
 from suspension_core.paths import resolve_path
@@ -48,15 +49,15 @@ from suspension_msgs.msg import ChassisState, ForceCommand, PlantMeasurement
 from suspension_ros.node_runner import run_node
 from suspension_ros.parameters import declare_table
 from suspension_ros.qos import SAMPLE_QOS
+from suspension_ros.waiting import SubscriptionWaiter
 from suspension_ros.wire import ENCAPSULATION, Unpacker, message_struct
 
 PROGRAM = "modal_skyhook_node"
-DEFAULT_NAMESPACES = tuple(f"/{corner}" for corner in CORNERS)
 
 PARAMETERS = ParameterTable(PROGRAM, (
     ParameterSpec("modal_skyhook_file", "config/controllers/modal_skyhook.yaml",
                   "The law's parameters (gains, passive part, estimator, vehicle file)", runtime=False),
-    ParameterSpec("corner_namespaces", list(DEFAULT_NAMESPACES),
+    ParameterSpec("corner_namespaces", list(DEFAULT_CORNER_NAMESPACES),
                   "The four corners' namespaces, in the order front_left, front_right, rear_left, rear_right; "
                   "each ends in its corner's name", runtime=False),
     ParameterSpec("measurement_topic", "suspension/measurement", "Each corner's PlantMeasurement, relative to "
@@ -85,21 +86,27 @@ _WAIT_NS = 20_000_000
 _CHASSIS_SLOT = 4
 
 
+def _decode_measurement(slot: int, data: bytes) -> tuple[int, int, tuple]:
+    """A corner's serialized PlantMeasurement: its slot, sequence and (sec, nanosec, rate, accel)."""
+    v = _MEASUREMENT(data)
+    return slot, v[_M_SEQ], (v[_M_SEC], v[_M_NSEC], v[_M_RATE], v[_M_ACCEL])
+
+
+def _decode_chassis(data: bytes) -> tuple[int, int, tuple]:
+    """A serialized ChassisState: its slot, sequence and (sec, nanosec, pitch rate, roll rate)."""
+    v = _CHASSIS(data)
+    return _CHASSIS_SLOT, v[_C_SEQ], (v[_C_SEC], v[_C_NSEC], v[_C_PITCH], v[_C_ROLL])
+
+
 def corner_topics(namespaces: list[str], topic: str, parameter: str) -> list[str]:
     """The four corners' resolved topics; :class:`ParameterError` for a namespace or topic that cannot be one."""
-    if len(namespaces) != len(CORNERS):
-        raise ParameterError("corner_namespaces", f"expected {len(CORNERS)} namespaces ({', '.join(CORNERS)}), "
-                             f"got {len(namespaces)}", PROGRAM)
+    problem = corner_namespaces_problem(namespaces)
+    if problem:
+        raise ParameterError("corner_namespaces", problem, PROGRAM)
     if not topic or topic.startswith(("/", "~")):
         raise ParameterError(parameter, f"{topic!r} must be relative to the corner namespaces (the four corners "
                              "cannot share one topic)", PROGRAM)
-    topics = []
-    for corner, namespace in zip(CORNERS, namespaces):
-        if not namespace.startswith("/") or namespace.rstrip("/").split("/")[-1] != corner:
-            raise ParameterError("corner_namespaces", f"the {corner} corner's namespace {namespace!r} must be "
-                                 f"absolute and end in /{corner}", PROGRAM)
-        topics.append(f"{namespace.rstrip('/')}/{topic}")
-    return topics
+    return [corner_topic(namespace, topic) for namespace in namespaces]
 
 
 class ModalSkyhookNode(Node):
@@ -136,15 +143,19 @@ class ModalSkyhookNode(Node):
         self._reader_node = None
         kinds = [PlantMeasurement] * 4 + [ChassisState]
         topics = measurement_topics + [values["chassis_topic"]]
+        self._decodes = [partial(_decode_measurement, slot) for slot in range(4)] + [_decode_chassis]
         if executor is not None:  # composed: the graph's executor calls these
-            self._readers = [self.create_subscription(kind, topic, self._taker(slot), SAMPLE_QOS, raw=True)
-                             for slot, (kind, topic) in enumerate(zip(kinds, topics))]
+            self._readers = [self.create_subscription(kind, topic, lambda data, decode=decode: self._hold(decode(data)),
+                                                      SAMPLE_QOS, raw=True)
+                             for kind, topic, decode in zip(kinds, topics, self._decodes)]
             self._timer = self.create_timer(values["missing_timeout_s"] / 2, self._expire)
         else:
+            # The answering thread takes the samples itself from the helper node's subscriptions
+            # (their callbacks are never called: no executor spins that node).
             self._reader_node = rclpy.create_node(self.get_name() + "_reader", context=self.context,
                                                   namespace=self.get_namespace())
-            self._readers = [self._reader_node.create_subscription(kind, topic, lambda _msg: None, SAMPLE_QOS)
-                             for kind, topic in zip(kinds, topics)]
+            self._readers = [self._reader_node.create_subscription(kind, topic, lambda _msg: None, SAMPLE_QOS,
+                                                                   raw=True) for kind, topic in zip(kinds, topics)]
             self._thread = threading.Thread(target=self._answer_loop, name="modal-skyhook-lockstep", daemon=True)
             self._thread.start()
         p = parameters
@@ -154,16 +165,9 @@ class ModalSkyhookNode(Node):
             f"{', '.join(namespaces)}; force limit {values['force_limit_n']:g} N, lockstep")
 
     # --- taking the samples ---------------------------------------------------------
-    def _taker(self, slot: int):
-        return lambda data: self._take(slot, data)
-
-    def _take(self, slot: int, data: bytes) -> None:
-        if slot == _CHASSIS_SLOT:
-            v = _CHASSIS(data)
-            sequence, value = v[_C_SEQ], (v[_C_SEC], v[_C_NSEC], v[_C_PITCH], v[_C_ROLL])
-        else:
-            v = _MEASUREMENT(data)
-            sequence, value = v[_M_SEQ], (v[_M_SEC], v[_M_NSEC], v[_M_RATE], v[_M_ACCEL])
+    def _hold(self, taken: tuple[int, int, tuple]) -> None:
+        """Keep a decoded message (its slot, sequence and values); answer its sample once complete."""
+        slot, sequence, value = taken
         if sequence <= self._last_answered:
             self.late_messages += 1
             return
@@ -184,6 +188,8 @@ class ModalSkyhookNode(Node):
 
     def _expire(self) -> None:
         """Answer, in fail-safe, the oldest sample incomplete for longer than ``missing_timeout_s``."""
+        if not self._pending:
+            return
         now = time.monotonic_ns()
         for sequence in sorted(self._pending):
             if now - self._first_seen_ns[sequence] >= self._timeout_ns:
@@ -191,27 +197,8 @@ class ModalSkyhookNode(Node):
 
     def _answer_loop(self) -> None:
         """The answering thread: wait on the five subscriptions, take everything, answer what is complete."""
-        handles = [(slot, reader.handle, reader.msg_type) for slot, reader in enumerate(self._readers)]
-        wait_set = _rclpy.WaitSet(len(handles), 0, 0, 0, 0, 0, self.context.handle)
-        stop = self._stop
-        try:
-            while not stop.is_set() and self.context.ok():
-                wait_set.clear_entities()
-                for _, handle, _ in handles:
-                    wait_set.add_subscription(handle)
-                wait_set.wait(_WAIT_NS)
-                # The chassis state first (the plant publishes it before the corners of its sample).
-                for slot, handle, msg_type in reversed(handles):
-                    while not stop.is_set():
-                        taken = handle.take_message(msg_type, True)
-                        if taken is None:
-                            break
-                        self._take(slot, taken[0])
-                if self._pending:
-                    self._expire()
-        except Exception as exc:  # noqa: BLE001 - at shutdown the wait set may go invalid
-            if self.context.ok() and not stop.is_set():
-                self.get_logger().error(f"lockstep answering stopped: {exc!r}")
+        SubscriptionWaiter(self._reader_node, self._readers, decode=self._decodes).serve(
+            self._hold, self._stop, _WAIT_NS, after_wait=self._expire, report=self.get_logger().error)
 
     # --- the update -----------------------------------------------------------------
     def _answer(self, sequence: int, sample: list) -> None:
