@@ -47,10 +47,13 @@ from typing import Any, Callable, Mapping, Optional, TypeVar
 from suspension_control.runtime.blended_controller import ANTI_WINDUP_MODES
 from suspension_control.runtime.realtime import GC_MODES
 from suspension_control.runtime.scheduling import DeflectionScheduler, ScheduleSettings
-from suspension_control.runtime.strategies import (HinfStrategy, LeakyIntegrator, PassiveStrategy, SkyhookStrategy,
-                                                   Strategy)
+from suspension_control.runtime.strategies import (HinfStrategy, LeakyIntegrator, PassiveStrategy, SemiAddStrategy,
+                                                   SemiClippedStrategy, SemiShAddStrategy,
+                                                   SemiSkyhookContinuousStrategy, SemiSkyhookTwoStateStrategy,
+                                                   SkyhookStrategy, Strategy, load_semi_active_gains)
 from suspension_control.runtime.supervisor import RuntimeSettings
 from suspension_core.controller_file import load_vertex_controllers
+from suspension_core.damper import DamperMap, load_damper_map
 from suspension_core.errors import ConfigError
 from suspension_core.parameters import AT_LEAST_START, AT_MOST_START, ParameterError, ParameterSpec, ParameterTable
 from suspension_core.paths import resolve_path
@@ -153,12 +156,18 @@ SCHEDULE_PARAMETERS: dict[str, str] = {
 
 def _build_hinf(v: Mapping[str, Any], setup: ControllerSetup) -> HinfStrategy:
     """lti (a one-vertex file) and lpv (a file with one scheduling parameter, scheduled by the deflection)."""
-    name = v["strategy"]
+    return _hinf_law(v, setup, v["strategy"])
+
+
+def _hinf_law(v: Mapping[str, Any], setup: ControllerSetup, name: Optional[str]) -> HinfStrategy:
+    """The H-infinity law of ``controller_file``: ``name`` lti or lpv, or None (the file's kind decides)."""
     settings = setup.settings
     if not v["controller_file"]:
-        raise ParameterError("controller_file", f"strategy '{name}' needs a vertex-controller file")
+        raise ParameterError("controller_file", f"strategy '{v['strategy']}' needs a vertex-controller file")
     path, vertex_set = _load(v, "controller_file", load_vertex_controllers, "controller file {source}")
     source = f"controller file {path}"
+    if name is None:
+        name = "lti" if vertex_set.n_params == 0 else "lpv"
     if name == "lti" and vertex_set.n_params != 0:
         raise ConfigError(source, "parameter_names", f"strategy 'lti' needs a one-vertex file, this one has "
                                                      f"{len(vertex_set.vertices)} vertices over "
@@ -191,19 +200,62 @@ def _build_hinf(v: Mapping[str, Any], setup: ControllerSetup) -> HinfStrategy:
     return strategy
 
 
+def damper_map(v: Mapping[str, Any]) -> DamperMap:
+    """The :class:`~suspension_core.damper.DamperMap` of ``damper_file`` (the semi-active strategies' actuator)."""
+    return _load(v, "damper_file", load_damper_map)[1]
+
+
+def _chassis_velocity_estimator(v: Mapping[str, Any], setup: ControllerSetup) -> LeakyIntegrator:
+    return LeakyIntegrator(float(v["velocity_estimator_time_constant_s"]), setup.settings.sample_time_s)
+
+
+def _build_semi_clipped(v: Mapping[str, Any], setup: ControllerSetup) -> SemiClippedStrategy:
+    damper = damper_map(v)
+    return SemiClippedStrategy(_hinf_law(v, setup, None), damper)
+
+
+def _build_semi_skyhook_two_state(v: Mapping[str, Any], setup: ControllerSetup) -> SemiSkyhookTwoStateStrategy:
+    return SemiSkyhookTwoStateStrategy(damper_map(v), _chassis_velocity_estimator(v, setup))
+
+
+def _build_semi_skyhook_continuous(v: Mapping[str, Any], setup: ControllerSetup) -> SemiSkyhookContinuousStrategy:
+    damper = damper_map(v)
+    gains = _load(v, "semi_active_file", load_semi_active_gains)[1]
+    return SemiSkyhookContinuousStrategy(damper, _chassis_velocity_estimator(v, setup), gains.c_sky_n_s_m)
+
+
+def _build_semi_add(v: Mapping[str, Any], setup: ControllerSetup) -> SemiAddStrategy:
+    return SemiAddStrategy(damper_map(v))
+
+
+def _build_semi_sh_add(v: Mapping[str, Any], setup: ControllerSetup) -> SemiShAddStrategy:
+    damper = damper_map(v)
+    gains = _load(v, "semi_active_file", load_semi_active_gains)[1]
+    return SemiShAddStrategy(damper, _chassis_velocity_estimator(v, setup), gains.alpha_s)
+
+
 #: Strategy name -> its builder: the values of the ``strategy`` parameter.
 STRATEGY_BUILDERS: dict[str, StrategyBuilder] = {
     "passive": _build_passive,
     "skyhook": _build_skyhook,
     "lti": _build_hinf,
     "lpv": _build_hinf,
+    # Semi-active: the damper's setting (runtime.strategies.SemiActiveStrategy), docs/controller.md.
+    "semi_clipped": _build_semi_clipped,
+    "semi_skyhook_two_state": _build_semi_skyhook_two_state,
+    "semi_skyhook_continuous": _build_semi_skyhook_continuous,
+    "semi_add": _build_semi_add,
+    "semi_sh_add": _build_semi_sh_add,
 }
 STRATEGY_NAMES: tuple[str, ...] = tuple(STRATEGY_BUILDERS)
 
 PARAMETERS = ParameterTable("controller_node", (
-    ParameterSpec("strategy", "lpv", "Control law: passive, skyhook, lti (one-vertex file) or lpv (scheduled file)",
+    ParameterSpec("strategy", "lpv", "Control law: passive, skyhook, lti (one-vertex file) or lpv (scheduled file); "
+                  "semi-active (semi_*: set the damper of damper_file): semi_clipped (lti or lpv file projected on "
+                  "the damper), semi_skyhook_two_state, semi_skyhook_continuous, semi_add, semi_sh_add",
                   choices=STRATEGY_NAMES),
-    ParameterSpec("controller_file", "", "Vertex-controller file (YAML) for lti and lpv; ignored otherwise"),
+    ParameterSpec("controller_file", "", "Vertex-controller file (YAML) for lti, lpv and semi_clipped; ignored "
+                  "otherwise"),
     ParameterSpec("vehicle_file", "config/vehicle/renault_scenic.yaml",
                   "Vehicle YAML: travel bounds for the schedule and the input checks, reference damping",
                   runtime=False),
@@ -271,8 +323,14 @@ PARAMETERS = ParameterTable("controller_node", (
     ParameterSpec("damper_table_file", "config/vehicle/suspension_tables.yaml",
                   "Passive strategy, table: suspension tables YAML (its damper curve is used)"),
     ParameterSpec("skyhook_file", "config/controllers/skyhook.yaml", "Skyhook strategy: tuned parameters (YAML)"),
-    ParameterSpec("velocity_estimator_time_constant_s", 1.0, "Skyhook: time constant of the leaky integrator "
-                  "estimating the chassis velocity from its acceleration [s]", 0.01, 100.0),
+    ParameterSpec("velocity_estimator_time_constant_s", 1.0, "Skyhook (and semi_skyhook_*, semi_sh_add): time "
+                  "constant of the leaky integrator estimating the chassis velocity from its acceleration [s]",
+                  0.01, 100.0),
+    ParameterSpec("damper_file", "config/vehicle/semi_active_damper.yaml", "Semi-active strategies: the damper "
+                  "map (YAML, semi_active_damper: block; the plant's damper) they set, by damping or current as "
+                  "its command says"),
+    ParameterSpec("semi_active_file", "config/controllers/semi_active.yaml", "Semi-active strategies: tuned gains "
+                  "(YAML: c_sky_n_s_m of semi_skyhook_continuous, alpha_s of semi_sh_add)"),
     # Real-time options of the loop thread (runtime/realtime.py); the defaults change nothing.
     ParameterSpec("realtime_priority", 0, "Real-time mode: SCHED_FIFO priority of the loop thread (1-99; 0: "
                   "SCHED_OTHER); not permitted, the loop runs SCHED_OTHER and the log says why", 0, 99,

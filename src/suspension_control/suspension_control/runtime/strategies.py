@@ -1,4 +1,4 @@
-"""Control strategies at run time: passive, skyhook, LTI and LPV H-infinity.
+"""Control strategies at run time: passive, skyhook, LTI and LPV H-infinity, and the semi-active laws.
 
 Every strategy has the same small interface, used by
 :class:`suspension_control.runtime.supervisor.ControllerRuntime`:
@@ -17,11 +17,21 @@ Every strategy has the same small interface, used by
 
 Sign convention: the force acts between chassis and wheel, positive pushes the chassis
 up and the wheel down; a damper gives ``-c z_def'``. Plain Python + numpy, no ROS.
+
+Semi-active strategies (:class:`SemiActiveStrategy`: ``semi_clipped``, ``semi_skyhook_two_state``,
+``semi_skyhook_continuous``, ``semi_add``, ``semi_sh_add``) set a controllable damper
+(:class:`~suspension_core.damper.DamperMap`) instead of asking for a force: each sample they
+choose its ``level`` (0 softest .. 1 hardest) and ``compute`` returns the force that level
+gives at the present rate, ``u(level, z_def')``, always dissipative and inside the map. What
+the node sends (the expected force, and the damping or current the map's ``command`` says,
+also after the supervisor's fail-safe or transfer) is :func:`semi_active_command`.
 """
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from operator import itemgetter
+from pathlib import Path
 from typing import Callable, Optional, Union
 
 import numpy as np
@@ -29,6 +39,9 @@ import numpy as np
 from suspension_control.runtime.blended_controller import BlendedController, choose_anti_windup
 from suspension_control.runtime.scheduling import DeflectionScheduler
 from suspension_core.controller_file import VertexControllerSet
+from suspension_core.damper import DamperMap
+from suspension_core.fields import MappingFields
+from suspension_core.yaml_io import load_yaml_block
 from suspension_core.polytope import polytope_weights
 
 
@@ -267,5 +280,254 @@ class HinfStrategy:
                 self.scheduler.reset(other.scheduler.rho)
 
 
+#: The top-level block of the semi-active gains file (``config/controllers/semi_active.yaml``).
+SEMI_ACTIVE_BLOCK = "semi_active"
+
+
+@dataclass(frozen=True)
+class SemiActiveGains:
+    """The tuned gains of the semi-active laws (``config/controllers/semi_active.yaml``).
+
+    Attributes
+    ----------
+    c_sky_n_s_m : float
+        Continuous Skyhook: the sky damping c_sky [N s/m] (>= 0).
+    alpha_s : float
+        Mixed Skyhook-ADD: the frequency selector alpha [s] (> 0; crossover ``1 / (2 pi alpha)``).
+    """
+
+    c_sky_n_s_m: float
+    alpha_s: float
+
+
+def load_semi_active_gains(path: str | Path) -> SemiActiveGains:
+    """Read the ``semi_active:`` block (ConfigError naming the file and field)."""
+    f = MappingFields(load_yaml_block(path, SEMI_ACTIVE_BLOCK), path, SEMI_ACTIVE_BLOCK)
+    gains = SemiActiveGains(c_sky_n_s_m=f.number("c_sky_n_s_m", minimum=0.0),
+                            alpha_s=f.number("alpha_s", positive=True))
+    f.finish()
+    return gains
+
+
+class SemiActiveStrategy:
+    """A law that sets a semi-active damper: each sample a ``level`` of its map, hence the force it expects.
+
+    Subclasses give :meth:`choose_level`; :meth:`compute` returns ``damper.force_n(level, z_def')``
+    (dissipative and inside the map by construction). The damper's first-order response is
+    the plant's: the expected force is that of the commanded level.
+
+    Parameters
+    ----------
+    damper : DamperMap
+        The damper the controller sets (the plant's ``damper_file``).
+
+    Attributes
+    ----------
+    level : float
+        The setting of the latest :meth:`compute` (0 softest .. 1 hardest).
+    force_n : float
+        The force it expects of that setting at the rate of that sample [N].
+    """
+
+    name = "semi_active"
+    #: No scheduling parameter, no vertex weights (a scheduled law overrides them).
+    rho: float = math.nan
+    alpha: list[float] = []
+
+    def __init__(self, damper: DamperMap) -> None:
+        self.damper = damper
+        self.level = 0.0
+        self.force_n = 0.0
+
+    def choose_level(self, deflection_m: float, deflection_rate_m_s: float, sprung_accel_m_s2: float) -> float:
+        """The damper's setting for this sample, in [0, 1]."""
+        raise NotImplementedError
+
+    def compute(self, deflection_m: float, deflection_rate_m_s: float, sprung_accel_m_s2: float) -> float:
+        level = self.choose_level(deflection_m, deflection_rate_m_s, sprung_accel_m_s2)
+        if level != level:  # NaN: the law's state diverged (semi_clipped)
+            return math.nan
+        self.level = level
+        self.force_n = force = self.damper.force_n(level, deflection_rate_m_s)
+        return force
+
+    def commit(self, applied_force_n: float) -> bool:
+        return True
+
+    def reset(self) -> None:
+        self.level = 0.0
+        self.force_n = 0.0
+
+
+class SemiClippedStrategy(SemiActiveStrategy):
+    """An H-infinity (LTI or LPV) force request projected on the damper: ``level_for_force(u, z_def')``.
+
+    The H-infinity state is conditioned on the force the damper gives (``commit``), the
+    projection acting as the saturation its anti-windup handles.
+
+    Parameters
+    ----------
+    hinf : HinfStrategy
+        The H-infinity law (its file, schedule and anti-windup).
+    damper : DamperMap
+    """
+
+    name = "semi_clipped"
+
+    def __init__(self, hinf: HinfStrategy, damper: DamperMap) -> None:
+        super().__init__(damper)
+        self.hinf = hinf
+        self.requested_force_n = 0.0
+
+    @property
+    def rho(self) -> float:  # type: ignore[override]
+        """The H-infinity law's scheduling parameter (NaN for an LTI file)."""
+        return self.hinf.rho
+
+    @property
+    def alpha(self) -> list[float]:  # type: ignore[override]
+        """The H-infinity law's vertex weights."""
+        return self.hinf.alpha
+
+    def choose_level(self, deflection_m: float, deflection_rate_m_s: float, sprung_accel_m_s2: float) -> float:
+        requested = self.hinf.compute(deflection_m, deflection_rate_m_s, sprung_accel_m_s2)
+        self.requested_force_n = requested
+        return self.damper.level_for_force(requested, deflection_rate_m_s) if requested == requested else math.nan
+
+    def commit(self, applied_force_n: float) -> bool:
+        return self.hinf.commit(applied_force_n)
+
+    def reset(self) -> None:
+        super().reset()
+        self.hinf.reset()
+
+
+class _ChassisVelocityLaw(SemiActiveStrategy):
+    """A semi-active law reading the chassis velocity z_s' from a :class:`LeakyIntegrator` (as Skyhook does)."""
+
+    def __init__(self, damper: DamperMap, estimator: LeakyIntegrator) -> None:
+        super().__init__(damper)
+        self.estimator = estimator
+
+    def reset(self) -> None:
+        super().reset()
+        self.estimator.reset()
+
+
+class SemiSkyhookTwoStateStrategy(_ChassisVelocityLaw):
+    """Two-state Skyhook: the hardest setting when ``z_s' z_def' > 0`` (the damper can then pull the chassis
+    toward the sky's force ``-c_sky z_s'``), else the softest."""
+
+    name = "semi_skyhook_two_state"
+
+    def choose_level(self, deflection_m: float, deflection_rate_m_s: float, sprung_accel_m_s2: float) -> float:
+        return 1.0 if self.estimator.update(sprung_accel_m_s2) * deflection_rate_m_s > 0.0 else 0.0
+
+
+class SemiSkyhookContinuousStrategy(_ChassisVelocityLaw):
+    """Continuous Skyhook: the sky's force ``-c_sky z_s'`` projected on the map
+    (the linear map's ``c = c_sky z_s' / z_def'`` clipped to ``[c_min, c_max]``).
+
+    Parameters
+    ----------
+    damper : DamperMap
+    estimator : LeakyIntegrator
+    c_sky_n_s_m : float
+        Skyhook damping c_sky [N s/m], >= 0.
+    """
+
+    name = "semi_skyhook_continuous"
+
+    def __init__(self, damper: DamperMap, estimator: LeakyIntegrator, c_sky_n_s_m: float) -> None:
+        if not (math.isfinite(c_sky_n_s_m) and c_sky_n_s_m >= 0.0):
+            raise ValueError(f"c_sky_n_s_m must be finite and >= 0, got {c_sky_n_s_m}")
+        super().__init__(damper, estimator)
+        self.c_sky_n_s_m = float(c_sky_n_s_m)
+
+    def choose_level(self, deflection_m: float, deflection_rate_m_s: float, sprung_accel_m_s2: float) -> float:
+        sky_force = -self.c_sky_n_s_m * self.estimator.update(sprung_accel_m_s2)
+        return self.damper.level_for_force(sky_force, deflection_rate_m_s)
+
+
+class SemiAddStrategy(SemiActiveStrategy):
+    """Acceleration-driven damper (ADD): the hardest setting when ``z_s'' z_def' > 0``, else the softest.
+
+    The damper's force ``-c z_def'`` then opposes the chassis acceleration whenever it can
+    (Savaresi, Silani, Bittanti, ASME J. Dyn. Sys. Meas. Control 127(2) 2005).
+    """
+
+    name = "semi_add"
+
+    def choose_level(self, deflection_m: float, deflection_rate_m_s: float, sprung_accel_m_s2: float) -> float:
+        return 1.0 if sprung_accel_m_s2 * deflection_rate_m_s > 0.0 else 0.0
+
+
+class SemiShAddStrategy(_ChassisVelocityLaw):
+    """Mixed Skyhook-ADD: the Skyhook rule where ``z_s'^2 - alpha^2 z_s''^2 > 0`` (slow motion), else ADD.
+
+    For a chassis oscillating at ``w`` the test reads ``w < 1 / alpha``: Skyhook below the
+    crossover frequency ``1 / (2 pi alpha)``, ADD above (Savaresi and Spelta, ASME J. Dyn.
+    Sys. Meas. Control 129(4) 2007). Two states: the hardest or the softest setting.
+
+    Parameters
+    ----------
+    damper : DamperMap
+    estimator : LeakyIntegrator
+    alpha_s : float
+        The frequency selector alpha [s], > 0.
+    """
+
+    name = "semi_sh_add"
+
+    def __init__(self, damper: DamperMap, estimator: LeakyIntegrator, alpha_s: float) -> None:
+        if not (math.isfinite(alpha_s) and alpha_s > 0.0):
+            raise ValueError(f"alpha_s must be finite and > 0, got {alpha_s}")
+        super().__init__(damper, estimator)
+        self.alpha_s = float(alpha_s)
+
+    def choose_level(self, deflection_m: float, deflection_rate_m_s: float, sprung_accel_m_s2: float) -> float:
+        velocity = self.estimator.update(sprung_accel_m_s2)
+        scaled_accel = self.alpha_s * sprung_accel_m_s2
+        driver = velocity if velocity * velocity > scaled_accel * scaled_accel else sprung_accel_m_s2
+        return 1.0 if driver * deflection_rate_m_s > 0.0 else 0.0
+
+
+def semi_active_command(strategy: object, force_n: float, deflection_rate_m_s: float, failsafe: bool,
+                        failsafe_damping_n_s_m: float) -> tuple[float, float, float]:
+    """What a ForceCommand carries: ``(force_n, damping_n_s_m, damper_current_a)``.
+
+    For a strategy that is no :class:`SemiActiveStrategy` (no ``damper``): the force as is and
+    NaN for both damper fields. For a semi-active one, the damper's setting:
+
+    - the strategy's own level when ``force_n`` is its expected force (no fail-safe, no
+      transfer, no bound);
+    - in fail-safe, the level giving the passive damping ``failsafe_damping_n_s_m`` (clipped
+      to the map; the plant's own fail-safe);
+    - otherwise (a transfer's blend, the force bound) ``force_n`` projected on the map.
+
+    The force returned is then ``u(level, z_def')`` of the map, the command's damping
+    (``damping_for_level``) or current (``current_for_level``) as the map's ``command`` says,
+    the other NaN. A non-finite rate (an invalid measurement, in fail-safe) keeps ``force_n``
+    (the supervisor's fail-safe force on the last valid rate) and sets the level at rate 0.
+    Any semi-active strategy (``semi_lpv`` too) gets its command here by having ``damper``,
+    ``level`` and ``force_n`` attributes.
+    """
+    damper = getattr(strategy, "damper", None)
+    if damper is None:
+        return force_n, math.nan, math.nan
+    rate = deflection_rate_m_s if math.isfinite(deflection_rate_m_s) else 0.0
+    if failsafe:
+        level = damper.level_for_damping(failsafe_damping_n_s_m, rate)
+    elif force_n == strategy.force_n:
+        level = strategy.level
+    else:
+        level = damper.level_for_force(force_n, rate)
+    if rate == deflection_rate_m_s:
+        force_n = damper.force_n(level, rate)
+    if damper.command == "current":
+        return force_n, math.nan, damper.current_for_level(level)
+    return force_n, damper.damping_for_level(level, rate), math.nan
+
+
 #: Any of the strategies (the interface of the module docstring).
-Strategy = Union[PassiveStrategy, SkyhookStrategy, HinfStrategy]
+Strategy = Union[PassiveStrategy, SkyhookStrategy, HinfStrategy, SemiActiveStrategy]
