@@ -32,6 +32,7 @@ run, divided by the steps. Each run has a ROS domain of its own.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import re
 import signal
@@ -138,8 +139,8 @@ def serve_responder(raw: bool) -> None:
 
         def answer(data: bytes) -> None:
             v = unpack(data)
-            pub.publish(pack(ENCAPSULATION, v[sec_i], v[ns_i], 1, b"", v[seq_i], -1500.0 * v[rate_i], 0.5, 2,
-                             0.5, 0.5, False))
+            pub.publish(pack(ENCAPSULATION, v[sec_i], v[ns_i], 1, b"", v[seq_i], -1500.0 * v[rate_i], math.nan,
+                             math.nan, 0.5, 2, 0.5, 0.5, False))
     else:
         cmd = ForceCommand()
         cmd.vertex_weights = [0.5, 0.5]
@@ -221,7 +222,7 @@ def serve_pinger(steps: int, physics: str, raw: bool, fresh: bool, clock: bool) 
                 clock_pub.publish(clock_msg)
         if raw:
             pub.publish(pack(ENCAPSULATION, sec, nanosec, 8, b"two_dof", k, 0.0, 0.01, 0.0, 0.0, 0.0, 0.0, 4000.0,
-                             True, 0.0, -0.08, 0.08, 0))
+                             True, 0.0, 0.0, math.nan, -0.08, 0.08, 0))
         else:
             m = msg
             if fresh:

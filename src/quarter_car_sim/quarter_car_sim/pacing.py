@@ -41,6 +41,7 @@ input by a ``slot`` attribute (0 when it has none). Plain Python, no ROS.
 """
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from typing import Any, Optional, Protocol, Sequence
@@ -110,6 +111,10 @@ class Sample:
         The actuator's flags for that step (:class:`quarter_car_sim.actuator.ActuatorOutput`).
     lockstep_timeout : bool
         No answer was taken for that step (the fail-safe force was applied).
+    power_w : float
+        The power the actuator drew over that step [W].
+    damper_level : float
+        A semi-active damper's setting over that step (NaN for an active actuator).
     """
 
     state: PlantState
@@ -118,6 +123,8 @@ class Sample:
     rejected: bool = False
     saturated: bool = False
     lockstep_timeout: bool = False
+    power_w: float = 0.0
+    damper_level: float = math.nan
 
 
 class Corner:
@@ -148,7 +155,8 @@ class Corner:
         """One step under ``commands_n[0]`` (None: the fail-safe force), through the actuator."""
         out = self.actuator.apply(commands_n[0], self._state.deflection_rate_m_s)
         self._state = self.backend.step(out.applied_force_n)
-        return Sample(self._state, out.applied_force_n, out.failsafe, out.rejected, out.saturated, lockstep_timeouts[0])
+        return Sample(self._state, out.applied_force_n, out.failsafe, out.rejected, out.saturated, lockstep_timeouts[0],
+                      out.power_w, out.damper_level)
 
 
 @dataclass(frozen=True)
@@ -200,7 +208,8 @@ class VehicleCorners:
                 for actuator, command, corner in zip(self.actuators, commands_n, self._state.corners)]
         self._state = self.backend.step([out.applied_force_n for out in outs])
         return VehicleSample(self._state, tuple(
-            Sample(corner, out.applied_force_n, out.failsafe, out.rejected, out.saturated, timeout)
+            Sample(corner, out.applied_force_n, out.failsafe, out.rejected, out.saturated, timeout, out.power_w,
+                   out.damper_level)
             for corner, out, timeout in zip(self._state.corners, outs, lockstep_timeouts)))
 
 

@@ -30,6 +30,11 @@ bool wheel_in_contact
 # Actuator force actually applied this step, after the force bound and lag [N]
 # (positive pushes the chassis up and the wheel down).
 float64 applied_force_n
+# Power the actuator draws [W]: an active actuator's electrical or hydraulic input (< 0 when
+# it regenerates), a semi-active damper's valve (i^2 R); 0 with the ideal actuator.
+float64 actuator_power_w
+# Semi-active damper: its setting over the step, 0 (softest) to 1 (hardest); NaN otherwise.
+float64 damper_level
 # Suspension travel from the static position to each end stop [m]
 # (travel_min_m < 0 < travel_max_m), so the deflection can be judged against them.
 float64 travel_min_m

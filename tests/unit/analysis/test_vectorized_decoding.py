@@ -117,4 +117,4 @@ def test_the_messages_of_the_columns_are_the_written_ones(tmp_path: Path) -> Non
     stream = content.streams[TOPICS[0]]
     assert [m.data for m in content.topic_messages(TOPICS[0])] == [stream.payload(i) for i in range(len(stream))]
     assert [m.topic for m in content.messages[:3]] == [TOPICS[0], TOPICS[1], TOPICS[2]]
-    assert len(content.messages) == content.message_count and stream.fixed_size() == 128
+    assert len(content.messages) == content.message_count and stream.fixed_size() == 144

@@ -142,8 +142,9 @@ def test_offsets_of_the_measurement() -> None:
     assert layout.offsets["header.stamp.sec"] == 4 and layout.offsets["header.frame_id" + LENGTH_SUFFIX] == 12
     assert layout.offsets["header.frame_id"] == 16 and layout.offsets["sequence"] == 28  # 8-aligned after the header
     assert layout.offsets["wheel_in_contact"] == 92 and layout.offsets["applied_force_n"] == 100
-    assert layout.size == layout.serialized_size == 128
-    assert layout.dtype.itemsize == 128 and layout.array_dtype(132).itemsize == 132
+    assert layout.offsets["actuator_power_w"] == 108 and layout.offsets["damper_level"] == 116
+    assert layout.size == layout.serialized_size == 144
+    assert layout.dtype.itemsize == 144 and layout.array_dtype(148).itemsize == 148
 
 
 @pytest.mark.parametrize("message", [msgs.PlantMeasurement(), msgs.ForceCommand(), msgs.ControllerStatus()],

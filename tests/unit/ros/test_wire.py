@@ -89,6 +89,7 @@ def _measurement(frame_id: str = "mujoco", k: int = 1234567) -> "msgs.PlantMeasu
     m.sprung_height_m, m.unsprung_height_m, m.road_height_m, m.tire_force_n = 0.01, -0.02, -0.04, 4321.5
     m.wheel_in_contact = True
     m.applied_force_n = -1500.25
+    m.actuator_power_w, m.damper_level = 12.5, 0.25
     m.travel_min_m, m.travel_max_m = -0.08, 0.09
     m.flags = msgs.PlantMeasurement.FLAG_FAILSAFE_ACTIVE | msgs.PlantMeasurement.FLAG_END_STOP
     return m
@@ -112,11 +113,13 @@ def test_the_plant_publishes_rclpys_measurement_and_clock(frame_id: str) -> None
     state = PlantState(0.0, expected.deflection_m, expected.deflection_rate_m_s, expected.sprung_accel_m_s2,
                        expected.sprung_height_m, expected.unsprung_height_m, expected.road_height_m,
                        expected.tire_force_n, True, True)
-    plant_node.PlantNode.publish(node, expected.sequence, Sample(state, expected.applied_force_n, failsafe=True))
+    plant_node.PlantNode.publish(node, expected.sequence, Sample(state, expected.applied_force_n, failsafe=True,
+                                                                   power_w=12.5, damper_level=0.25))
     assert_same_cdr(published[0], expected)
     assert_same_cdr(clocks[0], Clock(clock=expected.header.stamp))
     node._clock_subscribed = False  # nobody subscribes: no clock
-    plant_node.PlantNode.publish(node, expected.sequence, Sample(state, expected.applied_force_n, failsafe=True))
+    plant_node.PlantNode.publish(node, expected.sequence, Sample(state, expected.applied_force_n, failsafe=True,
+                                                                   power_w=12.5, damper_level=0.25))
     assert len(clocks) == 1 and len(published) == 2
 
 
@@ -132,7 +135,8 @@ def test_the_controller_publishes_rclpys_command(weights: list[float]) -> None:
         _command_pub=SimpleNamespace(publish=published.append))
     controller_node.ControllerNode._answer(node, 4242, 4, 242_000_000, 0.01, 0.2, -3.0, False, 0)
     expected = msgs.ForceCommand(measurement_sequence=4242, force_n=-987.5, rho=strategy.rho,
-                                 vertex_weights=weights, failsafe=bool(weights))
+                                 vertex_weights=weights, failsafe=bool(weights), damping_n_s_m=math.nan,
+                                 damper_current_a=math.nan)   # an active strategy: no damper command
     expected.header.stamp.sec, expected.header.stamp.nanosec = 4, 242_000_000
     assert_same_cdr(published[0], expected)
     decoded = deserialize(published[0], msgs.ForceCommand)

@@ -333,7 +333,7 @@ class PlantGraph(Node):
             ENCAPSULATION, sec, nanosec, self._frame_id_length, self._frame_id, k, state.deflection_m,
             state.deflection_rate_m_s, state.sprung_accel_m_s2, state.sprung_height_m, state.unsprung_height_m,
             state.road_height_m, state.tire_force_n, state.wheel_in_contact, sample.applied_force_n,
-            travel_m[0], travel_m[1], flags)
+            sample.power_w, sample.damper_level, travel_m[0], travel_m[1], flags)
 
     def _publish_clock(self, sec: int, nanosec: int) -> None:
         self._clock_pub.publish(_PACK_CLOCK(ENCAPSULATION, sec, nanosec))

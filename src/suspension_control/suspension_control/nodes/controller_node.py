@@ -275,8 +275,8 @@ class ControllerNode(Node):
         pack = self._pack_command.get(len(alpha))
         if pack is None:
             pack = self._pack_command[len(alpha)] = message_struct(ForceCommand, {"vertex_weights": len(alpha)})[0].pack
-        data = pack(ENCAPSULATION, sec, nanosec, 1, b"", sequence, force, strategy.rho, len(alpha), *alpha,
-                    runtime.failsafe)
+        data = pack(ENCAPSULATION, sec, nanosec, 1, b"", sequence, force, math.nan, math.nan, strategy.rho,
+                    len(alpha), *alpha, runtime.failsafe)
         self.compute_statistics.record(math.nan, (time.monotonic_ns() - start) * 1e-9)
         self._command_pub.publish(data)
 
