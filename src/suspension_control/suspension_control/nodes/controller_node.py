@@ -1,4 +1,4 @@
-"""controller_node: the suspension controller (passive, skyhook, LTI or LPV H-infinity).
+"""controller_node: the suspension controller (passive, skyhook, LTI or LPV H-infinity, semi-active laws).
 
     controller_node --ros-args --params-file config/nodes/controller/lpv.yaml
 
@@ -39,6 +39,7 @@ from suspension_control.runtime.configuration import PARAMETERS, BackgroundBuild
 from suspension_control.runtime.loop import PeriodicLoop, WindowStatistics
 from suspension_control.runtime.realtime import RealtimeOptions
 from suspension_control.runtime.sequence import COUNTER_MAX, DUPLICATE, JUMP, SequenceMonitor, sequence_advance
+from suspension_control.runtime.strategies import semi_active_command
 from suspension_control.runtime.supervisor import (FAULT_IMPLAUSIBLE_STAMP, FAULT_INPUT_INTERRUPTED, FAULT_SEQUENCE,
                                                    ControllerRuntime, describe_faults)
 from suspension_core.cli import one_line
@@ -275,7 +276,11 @@ class ControllerNode(Node):
         pack = self._pack_command.get(len(alpha))
         if pack is None:
             pack = self._pack_command[len(alpha)] = message_struct(ForceCommand, {"vertex_weights": len(alpha)})[0].pack
-        data = pack(ENCAPSULATION, sec, nanosec, 1, b"", sequence, force, math.nan, math.nan, strategy.rho,
+        # A semi-active strategy's damper setting (its force: the one it expects of the damper);
+        # the active strategies' force as is, NaN damping and current.
+        force, damping_n_s_m, current_a = semi_active_command(strategy, force, rate_m_s, runtime.failsafe,
+                                                              runtime.settings.failsafe_damping_n_s_m)
+        data = pack(ENCAPSULATION, sec, nanosec, 1, b"", sequence, force, damping_n_s_m, current_a, strategy.rho,
                     len(alpha), *alpha, runtime.failsafe)
         self.compute_statistics.record(math.nan, (time.monotonic_ns() - start) * 1e-9)
         self._command_pub.publish(data)
