@@ -42,7 +42,8 @@ def test_every_parameter_has_a_description_and_numbers_a_range() -> None:
 
 def test_the_strategy_parameter_takes_the_registered_strategies() -> None:
     assert PARAMETERS["strategy"].choices == STRATEGY_NAMES == tuple(STRATEGY_BUILDERS)
-    assert set(STRATEGY_NAMES) == {"passive", "skyhook", "lti", "lpv", "semi_clipped", "semi_skyhook_two_state",
+    assert set(STRATEGY_NAMES) == {"passive", "skyhook", "lti", "lpv", "semi_clipped", "semi_lpv",
+                                   "semi_skyhook_two_state",
                                    "semi_skyhook_continuous", "semi_add", "semi_sh_add"}
 
 

@@ -20,7 +20,8 @@ from suspension_core.parameters import ParameterError
 REPO = Path(__file__).resolve().parents[3]
 LINEAR = DamperMap.linear_map(300.0, 4000.0)
 CURVES = load_damper_map(REPO / "config" / "vehicle" / "semi_active_damper_map.yaml")
-SEMI_NAMES = ("semi_clipped", "semi_skyhook_two_state", "semi_skyhook_continuous", "semi_add", "semi_sh_add")
+SEMI_NAMES = ("semi_clipped", "semi_lpv", "semi_skyhook_two_state", "semi_skyhook_continuous", "semi_add",
+              "semi_sh_add")
 
 
 def with_velocity(strategy, velocity_m_s: float):
@@ -195,3 +196,30 @@ def test_a_bad_damper_map_is_refused_naming_its_field(tmp_path: Path) -> None:
     with pytest.raises(ConfigError) as caught:
         build_controller({"strategy": "semi_add", "damper_file": str(path)})
     assert "damper.yaml" in str(caught.value) and "c_min_n_s_m" in str(caught.value)
+
+
+def test_semi_lpv_schedules_on_the_damper_shortfall_of_its_last_request() -> None:
+    import yaml
+
+    values = yaml.safe_load((REPO / "config" / "nodes" / "controller" / "semi_lpv.yaml").read_text())
+    strategy = build_controller(values["controller_node"]["ros__parameters"]).strategy
+    scheduler = strategy.hinf.scheduler
+    assert strategy.name == "semi_lpv" and type(scheduler).__name__ == "SaturationScheduler"
+    # A request the damper can give (pull while extending, inside the map): no shortfall, the parameter stays 0.
+    scheduler.record_request(-500.0, 0.5)
+    for _ in range(50):
+        strategy.hinf.scheduler.update(0.0, 0.5)
+    assert scheduler.rho == 0.0
+    # A 1000 N push while extending: the nearest the damper gives is its softest pull, -150 N: 1150 N short.
+    assert scheduler.record_request(1000.0, 0.5) == pytest.approx(1150.0)
+    for _ in range(60):   # 60 ms: several 5 ms attack time constants
+        scheduler.update(0.0, 0.5)
+    assert scheduler.rho == pytest.approx(1.0, abs=1e-3)
+    # Through the strategy: each compute records the request it made and its level is a setting of the map.
+    strategy.reset()
+    for k in range(200):
+        rate = 0.3 * math.sin(k * 0.05)
+        force = strategy.compute(0.01 * math.sin(k * 0.05), rate, -2.0 * math.sin(k * 0.05))
+        assert 0.0 <= strategy.level <= 1.0 and force * rate <= 1e-9
+        assert scheduler.shortfall_n == pytest.approx(scheduler.shortfall(strategy.requested_force_n, rate))
+        strategy.commit(force)

@@ -53,6 +53,8 @@ from suspension_ros.waiting import SubscriptionWaiter
 from suspension_ros.wire import ENCAPSULATION, Unpacker, message_struct
 
 PROGRAM = "controller_node"
+#: The strategies that run a vertex-controller file (ControllerStatus.controller_file names it).
+FILE_STRATEGIES = ("lti", "lpv", "semi_clipped", "semi_lpv")
 STATUS_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=10)
 #: The interpreter's thread switch interval in this process [s] (Python's default is 5 ms).
 #: A thread waiting for the interpreter lock gets it after at most about this long, so a
@@ -301,7 +303,7 @@ class ControllerNode(Node):
         status = ControllerStatus()
         status.header.stamp = stamp
         status.strategy = runtime.strategy.name
-        status.controller_file = self._controller_file if runtime.strategy.name in ("lti", "lpv") else ""
+        status.controller_file = self._controller_file if runtime.strategy.name in FILE_STRATEGIES else ""
         status.mode = self._mode
         status.rho = runtime.rho
         status.vertex_weights = runtime.alpha

@@ -46,9 +46,10 @@ from typing import Any, Callable, Mapping, Optional, TypeVar
 
 from suspension_control.runtime.blended_controller import ANTI_WINDUP_MODES
 from suspension_control.runtime.realtime import GC_MODES
-from suspension_control.runtime.scheduling import DeflectionScheduler, ScheduleSettings
+from suspension_control.runtime.scheduling import (DeflectionScheduler, SaturationScheduler, SaturationSettings,
+                                                   ScheduleSettings)
 from suspension_control.runtime.strategies import (HinfStrategy, LeakyIntegrator, PassiveStrategy, SemiAddStrategy,
-                                                   SemiClippedStrategy, SemiShAddStrategy,
+                                                   SemiClippedStrategy, SemiLpvStrategy, SemiShAddStrategy,
                                                    SemiSkyhookContinuousStrategy, SemiSkyhookTwoStateStrategy,
                                                    SkyhookStrategy, Strategy, load_semi_active_gains)
 from suspension_control.runtime.supervisor import RuntimeSettings
@@ -147,6 +148,11 @@ def _build_skyhook(v: Mapping[str, Any], setup: ControllerSetup) -> SkyhookStrat
 
 
 #: The schedule's settings (:class:`ScheduleSettings` fields) -> the node parameters that set them.
+#: SaturationSettings field -> controller parameter (the semi-active LPV's schedule).
+SATURATION_PARAMETERS: dict[str, str] = {
+    "deadband_n": "saturation_deadband_n", "saturation_force_n": "saturation_force_n",
+    "attack_time_constant_s": "saturation_attack_time_constant_s",
+    "release_time_constant_s": "saturation_release_time_constant_s"}
 SCHEDULE_PARAMETERS: dict[str, str] = {
     "rho_min": "rho_min", "rho_max": "rho_max", "comfort_fraction": "schedule_comfort_fraction",
     "limit_fraction": "schedule_limit_fraction", "attack_time_constant_s": "rho_attack_time_constant_s",
@@ -159,8 +165,12 @@ def _build_hinf(v: Mapping[str, Any], setup: ControllerSetup) -> HinfStrategy:
     return _hinf_law(v, setup, v["strategy"])
 
 
-def _hinf_law(v: Mapping[str, Any], setup: ControllerSetup, name: Optional[str]) -> HinfStrategy:
-    """The H-infinity law of ``controller_file``: ``name`` lti or lpv, or None (the file's kind decides)."""
+def _hinf_law(v: Mapping[str, Any], setup: ControllerSetup, name: Optional[str],
+              scheduler: Optional[SaturationScheduler] = None) -> HinfStrategy:
+    """The H-infinity law of ``controller_file``: ``name`` lti or lpv, or None (the file's kind decides).
+
+    An lpv law is scheduled by the deflection (:class:`DeflectionScheduler`), or by ``scheduler`` when given.
+    """
     settings = setup.settings
     if not v["controller_file"]:
         raise ParameterError("controller_file", f"strategy '{v['strategy']}' needs a vertex-controller file")
@@ -179,8 +189,7 @@ def _hinf_law(v: Mapping[str, Any], setup: ControllerSetup, name: Optional[str])
     if not math.isclose(vertex_set.sample_time_s, settings.sample_time_s, rel_tol=1e-9):
         raise ConfigError(source, "sample_time_s", f"{vertex_set.sample_time_s} s differs from the node's "
                                                    f"sample_time_s {settings.sample_time_s} s")
-    scheduler = None
-    if name == "lpv":
+    if name == "lpv" and scheduler is None:
         schedule = ScheduleSettings(deflection_min_m=settings.deflection_min_m,
                                     deflection_max_m=settings.deflection_max_m,
                                     **{key: float(v[parameter]) for key, parameter in SCHEDULE_PARAMETERS.items()})
@@ -214,6 +223,18 @@ def _build_semi_clipped(v: Mapping[str, Any], setup: ControllerSetup) -> SemiCli
     return SemiClippedStrategy(_hinf_law(v, setup, None), damper)
 
 
+def _build_semi_lpv(v: Mapping[str, Any], setup: ControllerSetup) -> SemiLpvStrategy:
+    damper = damper_map(v)
+    settings = SaturationSettings(rho_min=float(v["rho_min"]), rho_max=float(v["rho_max"]),
+                                  **{key: float(v[parameter]) for key, parameter in SATURATION_PARAMETERS.items()})
+    try:
+        settings.validate()
+    except ValueError as exc:
+        raise _refusal(exc, {"rho_min": "rho_min", "rho_max": "rho_max", **SATURATION_PARAMETERS}) from None
+    scheduler = SaturationScheduler(settings, damper, setup.settings.sample_time_s)
+    return SemiLpvStrategy(_hinf_law(v, setup, "lpv", scheduler), damper)
+
+
 def _build_semi_skyhook_two_state(v: Mapping[str, Any], setup: ControllerSetup) -> SemiSkyhookTwoStateStrategy:
     return SemiSkyhookTwoStateStrategy(damper_map(v), _chassis_velocity_estimator(v, setup))
 
@@ -242,6 +263,7 @@ STRATEGY_BUILDERS: dict[str, StrategyBuilder] = {
     "lpv": _build_hinf,
     # Semi-active: the damper's setting (runtime.strategies.SemiActiveStrategy), docs/controller.md.
     "semi_clipped": _build_semi_clipped,
+    "semi_lpv": _build_semi_lpv,
     "semi_skyhook_two_state": _build_semi_skyhook_two_state,
     "semi_skyhook_continuous": _build_semi_skyhook_continuous,
     "semi_add": _build_semi_add,
@@ -252,10 +274,11 @@ STRATEGY_NAMES: tuple[str, ...] = tuple(STRATEGY_BUILDERS)
 PARAMETERS = ParameterTable("controller_node", (
     ParameterSpec("strategy", "lpv", "Control law: passive, skyhook, lti (one-vertex file) or lpv (scheduled file); "
                   "semi-active (semi_*: set the damper of damper_file): semi_clipped (lti or lpv file projected on "
-                  "the damper), semi_skyhook_two_state, semi_skyhook_continuous, semi_add, semi_sh_add",
+                  "the damper), semi_lpv (an LPV file scheduled on the damper's saturation), semi_skyhook_two_state, "
+                  "semi_skyhook_continuous, semi_add, semi_sh_add",
                   choices=STRATEGY_NAMES),
-    ParameterSpec("controller_file", "", "Vertex-controller file (YAML) for lti, lpv and semi_clipped; ignored "
-                  "otherwise"),
+    ParameterSpec("controller_file", "", "Vertex-controller file (YAML) for lti, lpv, semi_clipped and semi_lpv; "
+                  "ignored otherwise"),
     ParameterSpec("vehicle_file", "config/vehicle/renault_scenic.yaml",
                   "Vehicle YAML: travel bounds for the schedule and the input checks, reference damping",
                   runtime=False),
@@ -317,6 +340,14 @@ PARAMETERS = ParameterTable("controller_node", (
     ParameterSpec("rho_rate_limit_per_s", 0.0, "Schedule rate limit |d rho1/dt| [1/s] (0: none)", 0.0, 1e4),
     ParameterSpec("schedule_lead_time_s", 0.0, "Schedule: reads z_def + lead z_def' (the deflection expected this "
                   "far ahead) [s] (0: z_def alone)", 0.0, 1.0),
+    ParameterSpec("saturation_deadband_n", 10.0, "semi_lpv schedule: a damper shortfall on the last request at and "
+                  "below this is none (the parameter goes to rho_min) [N]", 0.0, 1e5),
+    ParameterSpec("saturation_force_n", 200.0, "semi_lpv schedule: a shortfall at and above this is full saturation "
+                  "(rho_max), linear between [N]", 0.0, 1e5),
+    ParameterSpec("saturation_attack_time_constant_s", 0.005, "semi_lpv schedule: filter time constant toward "
+                  "rho_max [s] (0: none)", 0.0, 10.0),
+    ParameterSpec("saturation_release_time_constant_s", 0.02, "semi_lpv schedule: filter time constant back toward "
+                  "rho_min [s] (0: none)", 0.0, 10.0),
     ParameterSpec("passive_damper", "linear", "Passive strategy: linear damper or the nonlinear damper table",
                   choices=("linear", "table")),
     ParameterSpec("passive_damping_n_s_m", 1500.0, "Passive strategy, linear: damping c [N s/m]", 0.0, 1e5),

@@ -402,6 +402,24 @@ class SemiClippedStrategy(SemiActiveStrategy):
         self.hinf.reset()
 
 
+class SemiLpvStrategy(SemiClippedStrategy):
+    """The semi-active LPV: an LPV law scheduled on the damper's saturation, its request projected on the damper.
+
+    The law's scheduler is a :class:`~suspension_control.runtime.scheduling.SaturationScheduler`:
+    each request is recorded with the deflection rate it was made at, and the next sample's
+    scheduling parameter moves toward how far the damper fell short of it (docs/design.md,
+    "Semi-active LPV"; config/controllers/semi_lpv.yaml).
+    """
+
+    name = "semi_lpv"
+
+    def choose_level(self, deflection_m: float, deflection_rate_m_s: float, sprung_accel_m_s2: float) -> float:
+        level = super().choose_level(deflection_m, deflection_rate_m_s, sprung_accel_m_s2)
+        if self.requested_force_n == self.requested_force_n:  # NaN: diverged, nothing to record
+            self.hinf.scheduler.record_request(self.requested_force_n, deflection_rate_m_s)
+        return level
+
+
 class _ChassisVelocityLaw(SemiActiveStrategy):
     """A semi-active law reading the chassis velocity z_s' from a :class:`LeakyIntegrator` (as Skyhook does)."""
 
