@@ -24,7 +24,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerGuardCondition
 from rosgraph_msgs.msg import Clock
 
-from quarter_car_sim.actuator import ActuatorFile, load_actuator_file
+from quarter_car_sim.actuator import ActuatorFile, ForceRequest, load_actuator_file
 from quarter_car_sim.pacing import (LOCKSTEP, REALTIME, MonotonicClock, Pacer, PacingFailure, PacingSettings,
                                     RecorderTracker, Sample)
 from suspension_core.cli import EXIT_FAILURE, EXIT_OK, print_error
@@ -93,26 +93,44 @@ CLOCK_TOPIC_PARAMETER = ParameterSpec("clock_topic", "/clock", "Clock topic", ru
 #: Whether the command subscriptions take serialized bytes (decoded by :func:`decode_command`):
 #: no ForceCommand, Header and Time objects built per step (bench/README.md, "lockstep.py").
 COMMAND_RAW = True
-_UNPACK_COMMAND = Unpacker(ForceCommand, last_field="force_n")
-_COMMAND_SEQUENCE, _COMMAND_FORCE = (_UNPACK_COMMAND.items.index(name) for name in ("measurement_sequence", "force_n"))
+_UNPACK_COMMAND = Unpacker(ForceCommand, last_field="damper_current_a")
+_COMMAND_SEQUENCE, _COMMAND_FORCE, _COMMAND_DAMPING, _COMMAND_CURRENT = (
+    _UNPACK_COMMAND.items.index(name) for name in ("measurement_sequence", "force_n", "damping_n_s_m",
+                                                   "damper_current_a"))
 _PACK_CLOCK = message_struct(Clock)[0].pack
 
 
 class Command(NamedTuple):
-    """What the pacer needs of a received ForceCommand: the answer, and the input it is for."""
+    """What the pacer needs of a received ForceCommand: the answer, and the input it is for.
+
+    ``force_n`` is a plain float when the command's semi-active fields (``damping_n_s_m``,
+    ``damper_current_a``) are both NaN, else a :class:`quarter_car_sim.actuator.ForceRequest`
+    carrying them: the pacer hands the force on as it is, so they reach the actuator with it.
+    """
 
     measurement_sequence: int
     force_n: float
     slot: int = 0
 
 
+def _request(force_n: float, damping_n_s_m: float, damper_current_a: float) -> float:
+    """The force, with the semi-active command when the message has one (x != x: NaN)."""
+    if damping_n_s_m != damping_n_s_m and damper_current_a != damper_current_a:
+        return force_n
+    return ForceRequest(force_n, damping_n_s_m, damper_current_a)
+
+
 def decode_command(taken: Any, slot: int = 0) -> Any:
     """What the command subscription of input ``slot`` received (serialized bytes, or a ForceCommand),
     as the pacer's ``accept`` takes it."""
     if not isinstance(taken, bytes):
-        return Command(taken.measurement_sequence, taken.force_n, slot) if slot else taken
+        force_n = _request(taken.force_n, taken.damping_n_s_m, taken.damper_current_a)
+        if not slot and not isinstance(force_n, ForceRequest):
+            return taken   # no damper command: the message as it is
+        return Command(taken.measurement_sequence, force_n, slot)
     values = _UNPACK_COMMAND(taken)
-    return Command(values[_COMMAND_SEQUENCE], values[_COMMAND_FORCE], slot)
+    return Command(values[_COMMAND_SEQUENCE], _request(values[_COMMAND_FORCE], values[_COMMAND_DAMPING],
+                                                       values[_COMMAND_CURRENT]), slot)
 
 
 def actuator_file_parameter(values: dict[str, Any], program: str) -> ActuatorFile | None:
