@@ -196,6 +196,14 @@ class ActuatorOutput:
     damper_level: float = math.nan
 
 
+def _resume_ramp(target: float, previous: float, max_step: float) -> tuple[float, bool]:
+    """``target`` moved at most ``max_step`` from ``previous``, and whether it was limited (not caught up)."""
+    change = target - previous
+    if abs(change) > max_step:
+        return previous + math.copysign(max_step, change), True
+    return target, False
+
+
 def _second_order_step(bandwidth_hz: float, damping_ratio: float,
                        sample_time_s: float) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
     """One sample of the second-order :class:`~suspension_core.linear_models.ActuatorLag` with the command
@@ -287,12 +295,8 @@ class Actuator:
             self.failsafe_steps += 1
             self._resuming = True
         elif self._resuming:  # commands are back after a fail-safe: rate-limited until caught up
-            change = target - self._target_n
-            if abs(change) > self.max_resume_step_n:
-                target = self._target_n + math.copysign(self.max_resume_step_n, change)
-                self.ramped_steps += 1
-            else:
-                self._resuming = False
+            target, self._resuming = _resume_ramp(target, self._target_n, self.max_resume_step_n)
+            self.ramped_steps += self._resuming
         self._target_n = target
         if self._second_order is None:
             self.force_n = self._lag * self.force_n + (1.0 - self._lag) * target
@@ -426,12 +430,8 @@ class SemiActiveDamper:
             if saturated:
                 self.saturated_steps += 1
             if self._resuming:  # commands are back after a fail-safe: rate-limited until caught up
-                change = target - self._target
-                if abs(change) > self.max_resume_step:
-                    target = self._target + math.copysign(self.max_resume_step, change)
-                    self.ramped_steps += 1
-                else:
-                    self._resuming = False
+                target, self._resuming = _resume_ramp(target, self._target, self.max_resume_step)
+                self.ramped_steps += self._resuming
         self._target = target
         level = self._lag * self.damper_level + (1.0 - self._lag) * target
         self.damper_level = level
