@@ -47,7 +47,7 @@ Plain Python, no ROS.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Mapping, Optional, Union
 
@@ -450,20 +450,16 @@ class ActuatorFile:
         ``active`` or ``semi_active``.
     source : str
         The file.
-    force_bound_n, bandwidth_hz, order, damping_ratio, efficiency, regeneration_efficiency
-        Active: :class:`ActuatorLimits`' fields (``bandwidth_hz`` 0 when left out: no lag).
+    active : ActuatorLimits or None
+        Active: the bound, lag and power model (``bandwidth_hz`` 0 when left out: no lag);
+        the fail-safe damping and the resume ramp are the corner's (:meth:`build`).
     damper : DamperMap or None
         Semi-active: the damper's map (``damper_file``).
     """
 
     kind: str
     source: str
-    force_bound_n: float = 3000.0
-    bandwidth_hz: float = 0.0
-    order: int = 1
-    damping_ratio: float = 0.7
-    efficiency: float = 1.0
-    regeneration_efficiency: float = 0.0
+    active: Optional[ActuatorLimits] = None
     damper: Optional[DamperMap] = None
 
     @classmethod
@@ -497,16 +493,17 @@ class ActuatorFile:
         efficiency = f.number("efficiency", 1.0, positive=True, maximum=1.0)
         regeneration = f.number("regeneration_efficiency", 0.0, minimum=0.0, maximum=1.0)
         f.finish()
-        return cls(kind, str(source), force_bound_n, bandwidth_hz, order, damping_ratio, efficiency, regeneration)
+        limits = ActuatorLimits(force_bound_n, bandwidth_hz, order=order, damping_ratio=damping_ratio,
+                                efficiency=efficiency, regeneration_efficiency=regeneration)
+        return cls(kind, str(source), limits)
 
     def build(self, sample_time_s: float, failsafe_damping_n_s_m: float,
               resume_ramp_time_s: float = 0.1) -> "Actuator | SemiActiveDamper":
         """The actuator of one corner: its fail-safe damping ``c`` (the vehicle's) and resume ramp."""
         if self.kind == "semi_active":
             return SemiActiveDamper(self.damper, sample_time_s, failsafe_damping_n_s_m, resume_ramp_time_s)
-        return Actuator(ActuatorLimits(self.force_bound_n, self.bandwidth_hz, failsafe_damping_n_s_m,
-                                       resume_ramp_time_s, self.order, self.damping_ratio, self.efficiency,
-                                       self.regeneration_efficiency), sample_time_s)
+        return Actuator(replace(self.active, failsafe_damping_n_s_m=failsafe_damping_n_s_m,
+                                resume_ramp_time_s=resume_ramp_time_s), sample_time_s)
 
 
 def load_actuator_file(path: str | Path) -> ActuatorFile:

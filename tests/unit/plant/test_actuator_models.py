@@ -193,8 +193,9 @@ def test_the_level_returning_after_a_failsafe_is_rate_limited():
 
 def test_the_shipped_files_load():
     act = load_actuator_file(CONFIG / "vehicle" / "actuator_active_20hz.yaml")
-    assert (act.kind, act.force_bound_n, act.bandwidth_hz, act.order, act.efficiency,
-            act.regeneration_efficiency) == ("active", 3000.0, 20.0, 1, 0.7, 0.0)
+    limits = act.active
+    assert (act.kind, limits.force_bound_n, limits.bandwidth_hz, limits.order, limits.efficiency,
+            limits.regeneration_efficiency) == ("active", 3000.0, 20.0, 1, 0.7, 0.0)
     semi = load_actuator_file(CONFIG / "vehicle" / "actuator_semi_active.yaml")
     assert semi.kind == "semi_active" and semi.damper == LINEAR
     assert isinstance(semi.build(DT, 1500.0), SemiActiveDamper)
