@@ -9,6 +9,10 @@ to a temporary name and renamed, so a failed write never leaves half a file.
 (``chassis_kpis.csv``), each corner's quarter-car KPIs (``corner_kpis.csv``), the integrity
 of the chassis and of each corner (``integrity.csv``), the figures
 (:func:`.figures.full_vehicle_figures`) and ``report.md`` with their tables.
+
+When a run's actuator recorded its power or the damper's setting (an actuator file on the
+plant, :mod:`.actuator`), both also write ``actuator.csv`` (the power and energy KPIs and the
+semi-active damper's check, one row per run or corner) and a section of ``report.md``.
 """
 from __future__ import annotations
 
@@ -21,7 +25,10 @@ from pathlib import Path
 from typing import Sequence
 
 from suspension_core.cli import write_text_atomically
+from suspension_core.damper import DamperMap, load_damper_map
 
+from .actuator import (DISSIPATIVE_TOLERANCE_W, MAP_TOLERANCE_N, ActuatorKpis, DamperCheck, check_damper,
+                       compute_actuator_kpis)
 from .integrity import RunIntegrity, check_integrity, check_streams, run_mode
 from .kpis import ChassisKpis, RunKpis, Window, compute_chassis_kpis, compute_kpis
 from .run_data import FullVehicleRun, RunData, is_full_vehicle_bag, load_full_vehicle_run, load_run
@@ -64,7 +71,17 @@ CHASSIS_COLUMNS = (
 )
 
 
-def kpi_table_markdown(kpis: Sequence[RunKpis | ChassisKpis], columns: Sequence[tuple] = COLUMNS) -> str:
+#: The actuator KPIs' columns (as :data:`COLUMNS`; energy shown in Wh per km).
+ACTUATOR_COLUMNS = (
+    ("rms_actuator_power_w", "RMS P drawn [W]", 1.0, "{:.2f}"),
+    ("peak_actuator_power_w", "peak |P| [W]", 1.0, "{:.1f}"),
+    ("actuator_energy_j", "energy [J]", 1.0, "{:.1f}"),
+    ("energy_per_km_j", "energy [Wh/km]", 1.0 / 3600.0, "{:.3f}"),
+    ("rms_damper_level", "RMS damper level", 1.0, "{:.3f}"),
+)
+
+
+def kpi_table_markdown(kpis: Sequence[RunKpis | ChassisKpis | ActuatorKpis], columns: Sequence[tuple] = COLUMNS) -> str:
     """One row per run, one column per KPI (Markdown); ``columns`` :data:`CHASSIS_COLUMNS` for the chassis."""
     # A "|" inside a cell would end it: escape the |x| of the headers.
     header = "| run | " + " | ".join(c[1].replace("|", "\\|") for c in columns) + " |"
@@ -74,7 +91,7 @@ def kpi_table_markdown(kpis: Sequence[RunKpis | ChassisKpis], columns: Sequence[
     return "\n".join([header, rule, *rows]) + "\n"
 
 
-def kpi_table_csv(kpis: Sequence[RunKpis | ChassisKpis], *, corners: Sequence[str] | None = None) -> str:
+def kpi_table_csv(kpis: Sequence[RunKpis | ChassisKpis | ActuatorKpis], *, corners: Sequence[str] | None = None) -> str:
     """All KPI fields in SI units, one row per run (CSV); ``corners``: a first column naming each row's corner."""
     names = [f.name for f in fields(type(kpis[0]) if kpis else RunKpis)]
     out = io.StringIO()
@@ -86,7 +103,7 @@ def kpi_table_csv(kpis: Sequence[RunKpis | ChassisKpis], *, corners: Sequence[st
     return out.getvalue()
 
 
-def kpi_table_text(kpis: Sequence[RunKpis | ChassisKpis], columns: Sequence[tuple] = COLUMNS) -> str:
+def kpi_table_text(kpis: Sequence[RunKpis | ChassisKpis | ActuatorKpis], columns: Sequence[tuple] = COLUMNS) -> str:
     """A fixed-width table for a terminal (the main columns)."""
     cols = [("run", None)] + [(c[1], c) for c in columns]
     rows = [[k.label] + [_cell(getattr(k, c[0]), c[2], c[3]) for c in columns] for k in kpis]
@@ -155,6 +172,41 @@ def integrity_table_csv(checks: Sequence[RunIntegrity]) -> str:
     return out.getvalue()
 
 
+def has_actuator_records(kpis: Sequence[ActuatorKpis]) -> bool:
+    """True when some run's actuator recorded its power or a damper setting (its table is worth showing)."""
+    return any(k.power_modelled or k.semi_active for k in kpis)
+
+
+def actuator_table_csv(kpis: Sequence[ActuatorKpis], checks: Sequence[DamperCheck], *,
+                       corners: Sequence[str] | None = None) -> str:
+    """The actuator KPIs and the damper check of each run (CSV, SI units)."""
+    kpi_names = [f.name for f in fields(ActuatorKpis)]
+    check_names = [f.name for f in fields(DamperCheck) if f.name not in ("label", "semi_active", "path")]
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(([] if corners is None else ["corner"]) + kpi_names + check_names + ["damper_check"])
+    for index, (k, c) in enumerate(zip(kpis, checks)):
+        values = [getattr(k, n) for n in kpi_names] + [getattr(c, n) for n in check_names]
+        row = [repr(v) if isinstance(v, float) else v for v in values] + [c.verdict]
+        writer.writerow(row if corners is None else [corners[index], *row])
+    return out.getvalue()
+
+
+def damper_check_markdown(checks: Sequence[DamperCheck]) -> str:
+    """One line per semi-active run: the check's verdict."""
+    lines = [f"- {c.label}: {c.verdict}" for c in checks if c.semi_active]
+    return "\n".join(lines) + "\n" if lines else "No semi-active run (no damper level recorded).\n"
+
+
+def damper_check_text(checks: Sequence[DamperCheck]) -> str:
+    """The semi-active runs' check verdicts, one line each, for a terminal."""
+    return "\n".join(f"{c.label}: {c.verdict}" for c in checks if c.semi_active)
+
+
+def _damper_map(damper: DamperMap | str | Path | None) -> DamperMap | None:
+    return load_damper_map(damper) if isinstance(damper, (str, Path)) else damper
+
+
 @dataclass
 class AnalysisResult:
     """What :func:`analyze_bags` produced."""
@@ -166,11 +218,18 @@ class AnalysisResult:
     files: list[Path] = field(default_factory=list)
     window_s: Window | None = None
     integrity: list[RunIntegrity] = field(default_factory=list)
+    actuator_kpis: list[ActuatorKpis] = field(default_factory=list)
+    damper_checks: list[DamperCheck] = field(default_factory=list)
 
     @property
     def incomplete(self) -> list[RunIntegrity]:
         """The runs whose bag does not hold the whole run (see :mod:`.integrity`)."""
         return [c for c in self.integrity if not c.complete]
+
+    @property
+    def damper_failures(self) -> list[DamperCheck]:
+        """The semi-active runs with a force that is not dissipative or outside the damper's map."""
+        return [c for c in self.damper_checks if not c.passed]
 
 
 def _unique_labels(runs: Sequence[RunData | FullVehicleRun], paths: Sequence[str | Path]) -> None:
@@ -185,7 +244,8 @@ def _unique_labels(runs: Sequence[RunData | FullVehicleRun], paths: Sequence[str
 def analyze_bags(paths: Sequence[str | Path], output_dir: str | Path, labels: Sequence[str] | None = None, *,
                  step_time_s: float | None = None, settling_fraction: float = 0.05,
                  figures: bool = True, window_s: Window | None = None,
-                 expected_duration_s: float | None = None) -> AnalysisResult:
+                 expected_duration_s: float | None = None, damper: DamperMap | str | Path | None = None,
+                 speed_m_s: float | None = None) -> AnalysisResult:
     """Analyze bags into ``output_dir`` (created). A bag that cannot be read is reported in
     ``errors`` and skipped; damaged bags are used as far as they are readable, with a note.
 
@@ -195,14 +255,22 @@ def analyze_bags(paths: Sequence[str | Path], output_dir: str | Path, labels: Se
     incomplete. ``window_s = (t0, t1)`` takes the KPIs over ``t0 <= t <= t1`` only (see
     :func:`.kpis.compute_kpis`); the figures still show the whole runs.
 
+    Every run's actuator (:mod:`.actuator`): its power and energy KPIs (``speed_m_s`` [m/s], the
+    scenario's speed: the distance of the energy per km; None: no distance) and, for a
+    semi-active run, the check that every force is dissipative and, with ``damper`` (the plant's
+    damper map, or its file), inside the map (``result.damper_failures``: ``analyze`` exits 1).
+
     Raises
     ------
     OSError
         When the output cannot be written (no half-written file is left).
+    ConfigError
+        When ``damper`` names a file that is not a valid damper map.
     """
     output = Path(output_dir)
     if labels is not None and len(labels) != len(paths):
         raise ValueError(f"{len(labels)} labels for {len(paths)} bags")
+    damper_map = _damper_map(damper)
     result = AnalysisResult(output, window_s=window_s)
     options = {"step_time_s": step_time_s, "settling_fraction": settling_fraction, "window_s": window_s}
     loaded: list[tuple[RunData, Path, RunKpis]] = []
@@ -224,6 +292,8 @@ def analyze_bags(paths: Sequence[str | Path], output_dir: str | Path, labels: Se
         result.runs.append(run)
         result.kpis.append(kpis if kpis.label == run.label else replace(kpis, label=run.label))
         result.integrity.append(check_integrity(run, expected_duration_s=expected_duration_s))
+        result.actuator_kpis.append(compute_actuator_kpis(run, speed_m_s=speed_m_s, window_s=window_s))
+        result.damper_checks.append(check_damper(run, damper_map))
     if not result.runs:
         return result
     output.mkdir(parents=True, exist_ok=True)
@@ -231,9 +301,11 @@ def analyze_bags(paths: Sequence[str | Path], output_dir: str | Path, labels: Se
         from .figures import all_figures  # matplotlib only when drawing (about 0.4 s to import)
 
         result.files += all_figures(result.runs, output, event_time_s=result.kpis[0].step_time_s)
-    for name, text in (("kpis.csv", kpi_table_csv(result.kpis)), ("kpis.md", kpi_table_markdown(result.kpis)),
-                       ("integrity.csv", integrity_table_csv(result.integrity)),
-                       ("report.md", _report_markdown(result))):
+    outputs = [("kpis.csv", kpi_table_csv(result.kpis)), ("kpis.md", kpi_table_markdown(result.kpis)),
+               ("integrity.csv", integrity_table_csv(result.integrity))]
+    if has_actuator_records(result.actuator_kpis):
+        outputs.append(("actuator.csv", actuator_table_csv(result.actuator_kpis, result.damper_checks)))
+    for name, text in (*outputs, ("report.md", _report_markdown(result))):
         write_text_atomically(output / name, text)
         result.files.append(output / name)
     return result
@@ -260,6 +332,7 @@ def _report_markdown(result: AnalysisResult) -> str:
               "Definitions: docs/recording-analysis.md. Mean actuator power (signed, W): " +
               ", ".join(f"{k.label} {k.mean_actuator_power_w:.2f}" for k in result.kpis) +
               " (positive: the actuator puts energy into the car).", ""]
+    lines += _actuator_section(result.actuator_kpis, result.damper_checks, result.window_s)
     pngs = [p for p in result.files if p.suffix == ".png"]
     if pngs:
         lines += ["## Figures", ""] + [f"![{p.stem}]({p.name})" for p in pngs] + [""]
@@ -270,6 +343,25 @@ def _report_markdown(result: AnalysisResult) -> str:
         lines += [f"- not analysed: {e}" for e in result.errors]
         lines.append("")
     return "\n".join(lines)
+
+
+def _actuator_section(kpis: Sequence[ActuatorKpis], checks: Sequence[DamperCheck],
+                      window_s: Window | None) -> list[str]:
+    """The report's actuator section (none when no run's actuator recorded anything)."""
+    if not has_actuator_records(kpis):
+        return []
+    speeds = sorted({k.speed_m_s for k in kpis if math.isfinite(k.speed_m_s)})
+    distance = (f"the distance driven at {', '.join(f'{v:g}' for v in speeds)} m/s" if speeds else
+                "no speed given (analyze --speed): no energy per km")
+    where = f" over the window {format_window(window_s)}" if window_s is not None and window_s != (None, None) else ""
+    return ["## Actuator and semi-active damper", "",
+            f"Power drawn (actuator_power_w) and energy{where}, per km of {distance}; n/a: the ideal actuator "
+            "(its power is not modelled) or an active actuator (no damper level).", "",
+            kpi_table_markdown(kpis, ACTUATOR_COLUMNS),
+            "Semi-active runs: every force applied over a step against the deflection rate that started it "
+            f"(dissipative: u v <= {DISSIPATIVE_TOLERANCE_W:g} W; inside the damper's map within "
+            f"{MAP_TOLERANCE_N:g} N). Definitions: docs/recording-analysis.md (Actuator and semi-active damper); "
+            "every field in actuator.csv.", "", damper_check_markdown(checks)]
 
 
 @dataclass
@@ -289,11 +381,19 @@ class FullVehicleAnalysisResult:
     files: list[Path] = field(default_factory=list)
     window_s: Window | None = None
     integrity: list[RunIntegrity] = field(default_factory=list)
+    #: Each corner's actuator KPIs and damper checks, labelled ``<run> <corner>``, run after run.
+    actuator_kpis: list[ActuatorKpis] = field(default_factory=list)
+    damper_checks: list[DamperCheck] = field(default_factory=list)
 
     @property
     def incomplete(self) -> list[RunIntegrity]:
         """The chassis or corner streams that do not hold the whole run (see :mod:`.integrity`)."""
         return [c for c in self.integrity if not c.complete]
+
+    @property
+    def damper_failures(self) -> list[DamperCheck]:
+        """The semi-active corners with a force that is not dissipative or outside the damper's map."""
+        return [c for c in self.damper_checks if not c.passed]
 
 
 def _full_vehicle_integrity(run: FullVehicleRun, expected_duration_s: float | None) -> list[RunIntegrity]:
@@ -312,8 +412,9 @@ def _full_vehicle_integrity(run: FullVehicleRun, expected_duration_s: float | No
 def analyze_full_vehicle_bags(paths: Sequence[str | Path], output_dir: str | Path,
                               labels: Sequence[str] | None = None, *, step_time_s: float | None = None,
                               settling_fraction: float = 0.05, figures: bool = True, corner_figures: bool = True,
-                              window_s: Window | None = None,
-                              expected_duration_s: float | None = None) -> FullVehicleAnalysisResult:
+                              window_s: Window | None = None, expected_duration_s: float | None = None,
+                              damper: DamperMap | str | Path | None = None,
+                              speed_m_s: float | None = None) -> FullVehicleAnalysisResult:
     """Analyze full-vehicle bags into ``output_dir`` (created), as :func:`analyze_bags` does quarter cars.
 
     Writes ``chassis_kpis.csv`` (:class:`.kpis.ChassisKpis`, one row per run),
@@ -324,7 +425,8 @@ def analyze_full_vehicle_bags(paths: Sequence[str | Path], output_dir: str | Pat
     corner's quarter-car figures in ``<corner>/``. ``step_time_s`` applies to every corner (by
     default each corner's road event is detected from its own road height). A bag that cannot
     be read, or is not a full-vehicle run, is reported in ``errors`` and skipped. Two runs of
-    one label are told apart by their file names, as in :func:`analyze_bags`.
+    one label are told apart by their file names, as in :func:`analyze_bags`. Each corner's
+    actuator is analysed and checked as a quarter car's (``damper``, ``speed_m_s``: as there).
 
     Raises
     ------
@@ -334,6 +436,7 @@ def analyze_full_vehicle_bags(paths: Sequence[str | Path], output_dir: str | Pat
     output = Path(output_dir)
     if labels is not None and len(labels) != len(paths):
         raise ValueError(f"{len(labels)} labels for {len(paths)} bags")
+    damper_map = _damper_map(damper)
     result = FullVehicleAnalysisResult(output, window_s=window_s)
     options = {"step_time_s": step_time_s, "settling_fraction": settling_fraction, "window_s": window_s}
     loaded: list[tuple[FullVehicleRun, Path]] = []
@@ -357,6 +460,10 @@ def analyze_full_vehicle_bags(paths: Sequence[str | Path], output_dir: str | Pat
         result.chassis_kpis.append(compute_chassis_kpis(run.chassis, run.label, window_s=window_s))
         for name, corner in run.corners.items():
             result.corner_kpis.setdefault(name, []).append(compute_kpis(corner, **options))
+            label = f"{run.label} {name}"
+            result.actuator_kpis.append(replace(compute_actuator_kpis(corner, speed_m_s=speed_m_s, window_s=window_s),
+                                                label=label))
+            result.damper_checks.append(replace(check_damper(corner, damper_map), label=label))
         result.integrity += _full_vehicle_integrity(run, expected_duration_s)
     if not result.runs:
         return result
@@ -368,11 +475,12 @@ def analyze_full_vehicle_bags(paths: Sequence[str | Path], output_dir: str | Pat
         result.files += full_vehicle_figures(result.runs, output, event_times_s=events, corners=corner_figures)
     corner_rows = [(name, k) for name, kpis in result.corner_kpis.items() for k in kpis]
     corner_tables = "".join(f"### {name}\n\n{kpi_table_markdown(kpis)}\n" for name, kpis in result.corner_kpis.items())
-    for name, text in (("chassis_kpis.csv", kpi_table_csv(result.chassis_kpis)),
-                       ("corner_kpis.csv", kpi_table_csv([k for _, k in corner_rows],
-                                                         corners=[n for n, _ in corner_rows])),
-                       ("integrity.csv", integrity_table_csv(result.integrity)),
-                       ("report.md", _full_vehicle_report_markdown(result, corner_tables))):
+    outputs = [("chassis_kpis.csv", kpi_table_csv(result.chassis_kpis)),
+               ("corner_kpis.csv", kpi_table_csv([k for _, k in corner_rows], corners=[n for n, _ in corner_rows])),
+               ("integrity.csv", integrity_table_csv(result.integrity))]
+    if has_actuator_records(result.actuator_kpis):
+        outputs.append(("actuator.csv", actuator_table_csv(result.actuator_kpis, result.damper_checks)))
+    for name, text in (*outputs, ("report.md", _full_vehicle_report_markdown(result, corner_tables))):
         write_text_atomically(output / name, text)
         result.files.append(output / name)
     return result
@@ -412,6 +520,7 @@ def _full_vehicle_report_markdown(result: FullVehicleAnalysisResult, corner_tabl
     lines += ["## Corner KPIs", "", window + corner_tables.rstrip("\n"), "",
               "Each corner as a quarter car (definitions: docs/recording-analysis.md); every field in "
               "corner_kpis.csv.", ""]
+    lines += _actuator_section(result.actuator_kpis, result.damper_checks, result.window_s)
     pngs = [p for p in result.files if p.suffix == ".png"]
     if pngs:
         lines += ["## Figures", ""] + [f"![{p.relative_to(result.output_dir).with_suffix('')}]"

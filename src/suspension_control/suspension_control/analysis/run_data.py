@@ -46,6 +46,9 @@ FLAG_LOCKSTEP_TIMEOUT = 16
 _MEASUREMENT_FIELDS = ("deflection_m", "deflection_rate_m_s", "sprung_accel_m_s2", "sprung_height_m",
                        "unsprung_height_m", "road_height_m", "tire_force_n", "applied_force_n",
                        "travel_min_m", "travel_max_m")
+#: Fields a bag recorded before the actuator's power and the damper's setting were measured does
+#: not have: NaN there (an active actuator records NaN as damper_level too).
+_OPTIONAL_MEASUREMENT_FIELDS = ("actuator_power_w", "damper_level")
 
 
 class RunDataError(ValueError):
@@ -147,6 +150,14 @@ def _stamp_s(sec: np.ndarray, nanosec: np.ndarray) -> np.ndarray:
     return (sec.astype(np.int64) * 1_000_000_000 + nanosec.astype(np.int64)) / 1e9
 
 
+def _has_attribute(message: object, name: str) -> bool:
+    try:
+        _attribute(message, name)
+    except AttributeError:
+        return False
+    return True
+
+
 def _attribute(message: object, name: str) -> object:
     for part in name.split("."):
         message = getattr(message, part)
@@ -179,6 +190,12 @@ class _Columns:
             return column.view(np.uint8) != 0 if dtype is bool else np.array(column, dtype=dtype)
         values = [_attribute(m, name) for m in self._messages or []]
         return np.array([bool(v) for v in values] if dtype is bool else values, dtype=dtype)
+
+    def has(self, name: str) -> bool:
+        """Whether the messages have field ``name`` (an older message definition may not)."""
+        if self._table is not None:
+            return name in self._table
+        return bool(self._messages) and _has_attribute(self._messages[0], name)
 
     def strings(self, name: str) -> list[str]:
         """String field ``name`` of every message."""
@@ -315,6 +332,9 @@ def _run_from_bag(bag: Bag, m_topic: str, c_topic: str | None, s_topic: str | No
     time_s = measurements.stamps_s()
     sequence = measurements.array("sequence", np.uint64)
     signals = {name: measurements.array(name, float) for name in _MEASUREMENT_FIELDS}
+    for name in _OPTIONAL_MEASUREMENT_FIELDS:
+        signals[name] = (measurements.array(name, float) if measurements.has(name)
+                         else np.full(time_s.shape, np.nan))
     contact = measurements.array("wheel_in_contact", bool)
     flags = measurements.array("flags", np.int64)
     order = np.lexsort((sequence, time_s))

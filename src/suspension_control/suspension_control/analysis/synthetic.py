@@ -1,5 +1,6 @@
-"""Synthetic runs: the linear 2-DOF quarter car on a road step, and the linear 7-DOF full
-vehicle on two-track roads or in a prescribed chassis motion, written as bags.
+"""Synthetic runs: the linear 2-DOF quarter car on a road step (passive, or with a semi-active
+damper held at one level), and the linear 7-DOF full vehicle on two-track roads or in a
+prescribed chassis motion, written as bags.
 
 For examples, tests and benchmarks of the recording and analysis tools without a ROS
 graph: the passive car (damping scaled by ``damping_scale``) is simulated exactly
@@ -12,6 +13,7 @@ Plain Python, no ROS import.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -19,9 +21,10 @@ import numpy as np
 
 from suspension_control.recording import BagSummary, BagWriter
 from suspension_control.recording.cdr import MessageEncoder
+from suspension_core.damper import DamperMap
 from suspension_core.discretize import discretize
 from suspension_core.full_vehicle import CORNERS, FullVehicleParameters, load_full_vehicle, static_corner_loads_n
-from suspension_core.linear_models import passive_loop
+from suspension_core.linear_models import passive_loop, quarter_car
 from suspension_core.paths import resolve_path
 from suspension_core.seven_dof import DEFAULT_VEHICLE_FILE, OUTPUT_NAMES, seven_dof
 from suspension_core.vehicle import VehicleParameters
@@ -48,6 +51,10 @@ class SyntheticRun:
     sprung_accel_m_s2: np.ndarray
     tire_force_n: np.ndarray
     force_n: np.ndarray
+    #: The plant's ``actuator_power_w`` per sample (None: 0, the ideal actuator's) [W].
+    actuator_power_w: np.ndarray | None = None
+    #: The plant's ``damper_level`` per sample (None: NaN, an active actuator's).
+    damper_level: np.ndarray | None = None
 
 
 def simulate_step(vehicle: VehicleParameters | None = None, *, duration_s: float = 10.0,
@@ -79,6 +86,37 @@ def simulate_step(vehicle: VehicleParameters | None = None, *, duration_s: float
     return SyntheticRun(time_s, x[:, 0], x[:, 2], road, deflection, rate, accel, tire, force)
 
 
+def simulate_semi_active_step(damper: DamperMap, level: float, vehicle: VehicleParameters | None = None, *,
+                              duration_s: float = 2.0, sample_time_s: float = 0.001, step_time_s: float = 0.5,
+                              step_height_m: float = -0.04) -> SyntheticRun:
+    """The linear car with the semi-active ``damper`` held at ``level`` in place of its damper, on a road step.
+
+    As the plant steps it (docs/plant.md, "Actuators: ideal, lagged, semi-active"): over the
+    step [k, k + 1] the force is the map's ``u(level, v_k)`` at sample k's deflection rate,
+    held (zero-order hold of the undamped car's inputs ``[z_r, u]``), and recorded in sample
+    k + 1 (sample 0: 0 N) with the level and the valve's ``i^2 R``.
+    """
+    v = vehicle or VehicleParameters()
+    sampled = discretize(quarter_car(v, damping_n_s_m=0.0), sample_time_s, "zoh")
+    ad, bd = sampled.A, sampled.B
+    n = int(round(duration_s / sample_time_s)) + 1
+    time_s = np.arange(n) * sample_time_s
+    road = np.where(time_s >= step_time_s, step_height_m, 0.0)
+    x = np.zeros((n, 4))
+    force = np.zeros(n)
+    for i in range(1, n):
+        force[i] = damper.force_n(level, float(x[i - 1, 1] - x[i - 1, 3]))
+        x[i] = ad @ x[i - 1] + bd @ np.array([road[i - 1], force[i]])
+    deflection, rate = x[:, 0] - x[:, 2], x[:, 1] - x[:, 3]
+    # The chassis' acceleration at sample k under the force of the step it starts (the plant's).
+    next_force = np.append(force[1:], damper.force_n(level, float(rate[-1])))
+    accel = (-v.spring_stiffness_n_m * deflection + next_force) / v.sprung_mass_kg
+    tire = np.maximum(0.0, (v.sprung_mass_kg + v.unsprung_mass_kg) * v.gravity_m_s2
+                      - v.tire_stiffness_n_m * (x[:, 2] - road))
+    return SyntheticRun(time_s, x[:, 0], x[:, 2], road, deflection, rate, accel, tire, force,
+                        actuator_power_w=np.full(n, damper.coil_power_w(level)), damper_level=np.full(n, level))
+
+
 class _CornerMessages:
     """The serialized PlantMeasurement, ForceCommand and ControllerStatus of one plant's samples."""
 
@@ -103,7 +141,9 @@ class _CornerMessages:
                     unsprung_height_m=float(run.unsprung_height_m[i]),
                     road_height_m=float(run.road_height_m[i]), tire_force_n=float(run.tire_force_n[i]),
                     wheel_in_contact=bool(run.tire_force_n[i] > 0.0),
-                    applied_force_n=float(run.force_n[i]))
+                    applied_force_n=float(run.force_n[i]),
+                    actuator_power_w=0.0 if run.actuator_power_w is None else float(run.actuator_power_w[i]),
+                    damper_level=math.nan if run.damper_level is None else float(run.damper_level[i]))
         return self.encoder.serialize(MEASUREMENT_TYPE, m)
 
     def command(self, i: int, stamp: object) -> bytes:

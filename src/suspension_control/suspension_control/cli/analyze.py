@@ -9,12 +9,19 @@ kpis.csv, kpis.md, integrity.csv and report.md into ``--output`` and prints the 
 integrity tables. ``--window T0:T1`` takes the KPIs over ``T0 <= t <= T1`` seconds only
 (either side may be left out: ``0:9``, ``10:``, ``:5``).
 
+The actuator (docs/recording-analysis.md, "Actuator and semi-active damper"): the power drawn,
+the energy and, with ``--speed`` (the scenario's speed [m/s]; the bag does not record it), the
+energy per km, in actuator.csv and a table; a semi-active run (a damper level recorded) is
+checked for forces that are not dissipative and, with ``--damper-file`` (the plant's damper map;
+the bag does not record it either), for forces outside the map.
+
 Exit status (src/suspension_core/suspension_core/cli.py): 0 every bag analysed and every
 run complete; 1 a run is incomplete (one line per run on stderr naming the bag and what
-was lost; ``--allow-incomplete`` makes these warnings and exits 0), some bags could not be
-analysed (the others are), or the report could not be written; 2 bad input, nothing done
-(a bag missing, unreadable or not MCAP, an output folder that cannot be written, a bad
-option, or no bag could be analysed).
+was lost; ``--allow-incomplete`` makes these warnings and exits 0), a semi-active run applied a
+force that is not dissipative or outside the damper's map (one line per run naming the bag and
+the worst sample), some bags could not be analysed (the others are), or the report could not be
+written; 2 bad input, nothing done (a bag missing, unreadable or not MCAP, an output folder that
+cannot be written, a bad option or damper file, or no bag could be analysed).
 """
 from __future__ import annotations
 
@@ -22,13 +29,17 @@ import argparse
 import math
 import sys
 import warnings
+from dataclasses import replace
 from pathlib import Path
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 from suspension_control.analysis.kpis import Window, check_window
 from suspension_control.recording.reader import MAGIC
 from suspension_core.cli import (EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, check_input_file, check_output_dir,
                                  print_error)
+
+if TYPE_CHECKING:
+    from suspension_core.damper import DamperMap
 
 PROG = "analyze"
 
@@ -71,6 +82,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--no-figures", action="store_true", help="tables only")
     parser.add_argument("--expect-duration", type=float, default=None, metavar="SECONDS",
                         help="each run should reach this simulation time; one that ends earlier is incomplete")
+    parser.add_argument("--damper-file", metavar="FILE",
+                        help="the plant's semi-active damper map (semi_active_damper: block, e.g. "
+                             "config/vehicle/semi_active_damper.yaml): the semi-active runs' forces are checked "
+                             "against it (default: dissipativity only)")
+    parser.add_argument("--speed", type=float, default=None, metavar="M/S",
+                        help="the car's speed [m/s] (the scenario's road speed): the distance of the energy per km")
     parser.add_argument("--allow-incomplete", action="store_true",
                         help="report incomplete runs as warnings and exit 0 (default: exit 1)")
     return parser
@@ -99,9 +116,26 @@ def check_arguments(args: argparse.Namespace) -> None:
         raise UsageError(f"--settling-fraction: must be in (0, 1), got {args.settling_fraction:g}")
     if args.expect_duration is not None and not (math.isfinite(args.expect_duration) and args.expect_duration > 0):
         raise UsageError(f"--expect-duration: must be a positive number of seconds, got {args.expect_duration:g}")
+    if args.speed is not None and not (math.isfinite(args.speed) and args.speed > 0):
+        raise UsageError(f"--speed: must be a positive speed in m/s, got {args.speed:g}")
+    if args.damper_file is not None:
+        args.damper = load_damper(args.damper_file)
     for bag in args.bags:
         check_bag_file(bag)
     check_output_dir(args.output)
+
+
+def load_damper(path: str) -> "DamperMap":
+    """The damper map of ``--damper-file`` (:class:`UsageError` naming the file and field)."""
+    from suspension_core.damper import load_damper_map
+    from suspension_core.errors import ConfigError
+    from suspension_core.paths import resolve_path
+
+    try:
+        damper = load_damper_map(resolve_path(path, source="--damper-file", field="damper file"))
+    except ConfigError as exc:
+        raise UsageError(str(exc)) from None
+    return replace(damper, source=path)  # the reports name the file as the user did
 
 
 def full_vehicle_comparison(bags: Sequence[str]) -> bool:
@@ -130,6 +164,7 @@ def full_vehicle_comparison(bags: Sequence[str]) -> bool:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit status."""
     args = build_parser().parse_args(argv)
+    args.damper = None
     output = Path(args.output)
     existed = output.exists()
     try:
@@ -141,8 +176,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             output.rmdir()  # created by the check, nothing written: leave no trace
         return EXIT_USAGE
     # Imported once the input is checked: --help and bad input answer without scipy and matplotlib.
-    from suspension_control.analysis.report import (analyze_bags, analyze_full_vehicle_bags, full_vehicle_tables_text,
-                                                    integrity_table_text, kpi_table_text)
+    from suspension_control.analysis.report import (ACTUATOR_COLUMNS, analyze_bags, analyze_full_vehicle_bags,
+                                                    damper_check_text, full_vehicle_tables_text,
+                                                    has_actuator_records, integrity_table_text, kpi_table_text)
 
     analyze = analyze_full_vehicle_bags if full_vehicle else analyze_bags
     try:
@@ -150,7 +186,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             warnings.simplefilter("ignore")
             result = analyze(args.bags, output, args.labels, step_time_s=args.step_time,
                              settling_fraction=args.settling_fraction, figures=not args.no_figures,
-                             window_s=args.window, expected_duration_s=args.expect_duration)
+                             window_s=args.window, expected_duration_s=args.expect_duration,
+                             damper=args.damper, speed_m_s=args.speed)
     except OSError as exc:  # the folder was writable at the check; a full disk, for example
         print_error(PROG, f"output folder {output}: cannot write {Path(exc.filename or output).name}: "
                           f"{exc.strerror or exc}")
@@ -170,6 +207,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(full_vehicle_tables_text(result) if full_vehicle else kpi_table_text(result.kpis))
     print("\nrun integrity:")
     print(integrity_table_text(result.integrity))
+    if has_actuator_records(result.actuator_kpis):
+        print("\nactuator:")
+        print(kpi_table_text(result.actuator_kpis, ACTUATOR_COLUMNS))
+        checks = damper_check_text(result.damper_checks)
+        if checks:
+            print("\nsemi-active damper:")
+            print(checks)
     print(f"\nreport: {result.output_dir / 'report.md'}")
     for check in result.incomplete:
         text = f"{check.path}: incomplete run ({check.label}): {'; '.join(check.reasons)}"
@@ -177,7 +221,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"{PROG}: warning: {text}", file=sys.stderr)
         else:
             print_error(PROG, text)
-    if result.errors or (result.incomplete and not args.allow_incomplete):
+    for check in result.damper_failures:
+        print_error(PROG, f"{check.path}: semi-active run ({check.label}): {check.verdict}")
+    if result.errors or result.damper_failures or (result.incomplete and not args.allow_incomplete):
         return EXIT_FAILURE
     return EXIT_OK
 
