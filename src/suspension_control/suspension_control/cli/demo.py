@@ -80,7 +80,10 @@ def load_demo_config(path: Path) -> dict[str, Any]:
       ``overrides``: parameters set on top of its params file).
 
     A run's ``plant_overrides`` are plant parameters for that run only (the vehicle's node
-    subscribes to the chassis state too: the plant waits for it there).
+    subscribes to the chassis state too: the plant waits for it there; a semi-active damper or a
+    lagged actuator: its ``actuator_file``). ``damper_file`` (optional): the damper map of the
+    semi-active runs' plant, which the analysis checks their forces against (``analyze
+    --damper-file``; the bag does not record the plant's files).
 
     Input paths (scenarios, params files, designs) are resolved by the one path policy
     (:func:`suspension_core.paths.resolve_path`: the demo file's folder, the current
@@ -141,6 +144,8 @@ def load_demo_config(path: Path) -> dict[str, Any]:
             raise ConfigError(path, f"{where}.plant_overrides", "expected a mapping parameter: value")
     if any("corner_params" in run for run in demo["runs"]):
         demo["corners"] = _corner_namespaces(demo, path)
+    if demo.get("damper_file") is not None:
+        demo["damper_file"] = _input_file(demo["damper_file"], path, "demo.damper_file")
     demo["controller_files"] = {target: _input_file(design, path, f"demo.controller_files.{target}")
                                 for target, design in (demo.get("controller_files") or {}).items()}
     _check_progress(demo, path)
@@ -250,6 +255,7 @@ class ScenarioRuns:
     duration_s: float | None  # what the plant is told (None: the scenario's own)
     output_dir: Path
     specs: list[RunSpec]
+    damper_file: str | None = None  # the semi-active runs' damper map, for the analysis
 
     @property
     def expected_duration_s(self) -> float | None:
@@ -276,7 +282,7 @@ def build_scenario_runs(demo: dict[str, Any], output_dir: Path, only: set[str] |
         specs = [_run_spec(demo, run, scenario, folder, composed)
                  for run in demo["runs"] if not only or run["label"] in only]
         groups.append(ScenarioRuns(scenario["label"], scenario["scenario_file"], scenario["duration_s"], folder,
-                                   specs))
+                                   specs, demo.get("damper_file")))
     return groups
 
 
@@ -403,6 +409,17 @@ def scenario_duration_s(path: Path) -> float | None:
         return None
 
 
+def scenario_speed_m_s(path: Path) -> float | None:
+    """The road's speed if the scenario states one (``road.speed_m_s``: the distance of the energy per km)."""
+    try:
+        data = load_yaml_file(path)
+        scenario = data.get("scenario", data) if isinstance(data, dict) else {}
+        value = (scenario.get("road") or {}).get("speed_m_s")
+        return float(value) if value is not None and float(value) > 0 else None
+    except (ConfigError, AttributeError, TypeError, ValueError):
+        return None
+
+
 def analyse(group: ScenarioRuns) -> None:
     """Analyse the runs of one scenario into ``<output>/report`` (RunError if a run is incomplete)."""
     bags = [str(spec.bag_path) for spec in group.specs]
@@ -414,8 +431,14 @@ def analyse(group: ScenarioRuns) -> None:
     duration = group.expected_duration_s
     if duration:  # a run that ended early is incomplete too
         cmd += ["--expect-duration", f"{duration:g}"]
-    if subprocess.run(cmd).returncode != 0:  # 1: a run is incomplete (named above), 2: a bag unreadable
-        raise RunError("the analysis failed or found an incomplete run (see above)")
+    speed = scenario_speed_m_s(Path(group.scenario_file))
+    if speed:  # the energy per km of the actuators
+        cmd += ["--speed", f"{speed:g}"]
+    if group.damper_file:  # a semi-active run's forces outside the map fail the analysis
+        cmd += ["--damper-file", group.damper_file]
+    if subprocess.run(cmd).returncode != 0:  # 1: a run incomplete or a damper force not its own (named above)
+        raise RunError("the analysis failed, found an incomplete run or a semi-active force outside the damper's "
+                       "map (see above)")
 
 
 def main(args: list[str] | None = None) -> int:
