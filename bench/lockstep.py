@@ -139,7 +139,7 @@ def serve_responder(raw: bool) -> None:
 
         def answer(data: bytes) -> None:
             v = unpack(data)
-            pub.publish(pack(ENCAPSULATION, v[sec_i], v[ns_i], 1, b"", v[seq_i], -1500.0 * v[rate_i], math.nan,
+            pub.publish(pack(ENCAPSULATION, v[sec_i], v[ns_i], 1, b"", v[seq_i], -1500.0 * v[rate_i], 0, math.nan,
                              math.nan, 0.5, 2, 0.5, 0.5, False))
     else:
         cmd = ForceCommand()

@@ -22,7 +22,8 @@ def command(**fields) -> ForceCommand:
 @pytest.mark.parametrize("raw", [True, False], ids=["serialized", "message"])
 @pytest.mark.parametrize("slot", [0, 3])
 def test_a_damper_command_reaches_the_actuator_with_the_force(raw, slot):
-    message = command(damping_n_s_m=2000.0, damper_current_a=math.nan)
+    message = command(damper_command=ForceCommand.DAMPER_COMMAND_DAMPING, damping_n_s_m=2000.0,
+                      damper_current_a=math.nan)
     taken = rclpy_serialization.serialize_message(message) if raw else message
     decoded = decode_command(taken, slot)
     assert (decoded.measurement_sequence, decoded.slot, decoded.force_n) == (41, slot, -250.0)
@@ -34,10 +35,16 @@ def test_a_damper_command_reaches_the_actuator_with_the_force(raw, slot):
 
 
 def test_without_a_damper_command_the_force_is_a_plain_float():
+    # The default damper_command is NONE: a message that leaves the damper fields at their default
+    # (0.0, which would be a real command of the softest setting) commands no damper.
+    for message in (command(), command(damping_n_s_m=math.nan, damper_current_a=math.nan)):
+        decoded = decode_command(rclpy_serialization.serialize_message(message))
+        assert type(decoded.force_n) is float and decoded.force_n == -250.0
+        assert decode_command(message) is message   # a message without one is taken as it is
     message = command(damping_n_s_m=math.nan, damper_current_a=math.nan)
     decoded = decode_command(rclpy_serialization.serialize_message(message))
     assert type(decoded.force_n) is float and decoded.force_n == -250.0
     assert decode_command(message) is message   # a message without one is taken as it is
-    current = decode_command(rclpy_serialization.serialize_message(command(damping_n_s_m=math.nan,
-                                                                           damper_current_a=1.2)))
+    current = decode_command(rclpy_serialization.serialize_message(command(
+        damper_command=ForceCommand.DAMPER_COMMAND_CURRENT, damping_n_s_m=math.nan, damper_current_a=1.2)))
     assert current.force_n.damper_current_a == 1.2 and math.isnan(current.force_n.damping_n_s_m)

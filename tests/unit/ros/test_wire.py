@@ -130,7 +130,8 @@ def test_the_controller_publishes_rclpys_command(weights: list[float]) -> None:
     published: list[bytes] = []
     strategy = SimpleNamespace(rho=math.nan if not weights else 0.375, alpha=weights)
     node = SimpleNamespace(
-        runtime=SimpleNamespace(step=lambda *args: -987.5, strategy=strategy, failsafe=bool(weights)),
+        runtime=SimpleNamespace(step=lambda *args: -987.5, strategy=strategy, failsafe=bool(weights),
+                                settings=SimpleNamespace(failsafe_damping_n_s_m=1500.0)),
         _pack_command={}, compute_statistics=SimpleNamespace(record=lambda *args: None),
         _command_pub=SimpleNamespace(publish=published.append))
     controller_node.ControllerNode._answer(node, 4242, 4, 242_000_000, 0.01, 0.2, -3.0, False, 0)

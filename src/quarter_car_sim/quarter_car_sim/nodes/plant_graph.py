@@ -11,6 +11,7 @@ protocol itself is :mod:`quarter_car_sim.pacing`.
 """
 from __future__ import annotations
 
+import math
 import time
 from collections import deque
 from functools import partial
@@ -94,18 +95,19 @@ CLOCK_TOPIC_PARAMETER = ParameterSpec("clock_topic", "/clock", "Clock topic", ru
 #: no ForceCommand, Header and Time objects built per step (bench/README.md, "lockstep.py").
 COMMAND_RAW = True
 _UNPACK_COMMAND = Unpacker(ForceCommand, last_field="damper_current_a")
-_COMMAND_SEQUENCE, _COMMAND_FORCE, _COMMAND_DAMPING, _COMMAND_CURRENT = (
-    _UNPACK_COMMAND.items.index(name) for name in ("measurement_sequence", "force_n", "damping_n_s_m",
-                                                   "damper_current_a"))
+_COMMAND_SEQUENCE, _COMMAND_FORCE, _COMMAND_KIND, _COMMAND_DAMPING, _COMMAND_CURRENT = (
+    _UNPACK_COMMAND.items.index(name) for name in ("measurement_sequence", "force_n", "damper_command",
+                                                   "damping_n_s_m", "damper_current_a"))
 _PACK_CLOCK = message_struct(Clock)[0].pack
 
 
 class Command(NamedTuple):
     """What the pacer needs of a received ForceCommand: the answer, and the input it is for.
 
-    ``force_n`` is a plain float when the command's semi-active fields (``damping_n_s_m``,
-    ``damper_current_a``) are both NaN, else a :class:`quarter_car_sim.actuator.ForceRequest`
-    carrying them: the pacer hands the force on as it is, so they reach the actuator with it.
+    ``force_n`` is a plain float when the command carries no damper command
+    (``damper_command`` NONE), else a :class:`quarter_car_sim.actuator.ForceRequest` carrying
+    the commanded damping or current: the pacer hands the force on as it is, so the damper
+    command reaches the actuator with it.
     """
 
     measurement_sequence: int
@@ -113,24 +115,26 @@ class Command(NamedTuple):
     slot: int = 0
 
 
-def _request(force_n: float, damping_n_s_m: float, damper_current_a: float) -> float:
-    """The force, with the semi-active command when the message has one (x != x: NaN)."""
-    if damping_n_s_m != damping_n_s_m and damper_current_a != damper_current_a:
-        return force_n
-    return ForceRequest(force_n, damping_n_s_m, damper_current_a)
+def _request(force_n: float, damper_command: int, damping_n_s_m: float, damper_current_a: float) -> float:
+    """The force, with the damper command when the message has one (the other field NaN: not used)."""
+    if damper_command == ForceCommand.DAMPER_COMMAND_DAMPING:
+        return ForceRequest(force_n, damping_n_s_m, math.nan)
+    if damper_command == ForceCommand.DAMPER_COMMAND_CURRENT:
+        return ForceRequest(force_n, math.nan, damper_current_a)
+    return force_n   # NONE, and any value this plant does not know: the force request alone
 
 
 def decode_command(taken: Any, slot: int = 0) -> Any:
     """What the command subscription of input ``slot`` received (serialized bytes, or a ForceCommand),
     as the pacer's ``accept`` takes it."""
     if not isinstance(taken, bytes):
-        force_n = _request(taken.force_n, taken.damping_n_s_m, taken.damper_current_a)
+        force_n = _request(taken.force_n, taken.damper_command, taken.damping_n_s_m, taken.damper_current_a)
         if not slot and not isinstance(force_n, ForceRequest):
             return taken   # no damper command: the message as it is
         return Command(taken.measurement_sequence, force_n, slot)
     values = _UNPACK_COMMAND(taken)
-    return Command(values[_COMMAND_SEQUENCE], _request(values[_COMMAND_FORCE], values[_COMMAND_DAMPING],
-                                                       values[_COMMAND_CURRENT]), slot)
+    return Command(values[_COMMAND_SEQUENCE], _request(values[_COMMAND_FORCE], values[_COMMAND_KIND],
+                                                       values[_COMMAND_DAMPING], values[_COMMAND_CURRENT]), slot)
 
 
 def actuator_file_parameter(values: dict[str, Any], program: str) -> ActuatorFile | None:

@@ -53,6 +53,9 @@ from suspension_ros.waiting import SubscriptionWaiter
 from suspension_ros.wire import ENCAPSULATION, Unpacker, message_struct
 
 PROGRAM = "controller_node"
+#: ForceCommand.damper_command: an active strategy commands none, a semi-active one its map's kind.
+_DAMPER_NONE, _DAMPER_DAMPING, _DAMPER_CURRENT = (ForceCommand.DAMPER_COMMAND_NONE, ForceCommand.DAMPER_COMMAND_DAMPING,
+                                                  ForceCommand.DAMPER_COMMAND_CURRENT)
 #: The strategies that run a vertex-controller file (ControllerStatus.controller_file names it).
 FILE_STRATEGIES = ("lti", "lpv", "semi_clipped", "semi_lpv")
 STATUS_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=10)
@@ -233,7 +236,8 @@ class ControllerNode(Node):
             else:
                 sequence, stamp, flags = taken.sequence, taken.header.stamp, taken.flags
                 sec, nanosec = stamp.sec, stamp.nanosec
-                deflection_m, rate_m_s, accel_m_s2 = taken.deflection_m, taken.deflection_rate_m_s, taken.sprung_accel_m_s2
+                deflection_m, rate_m_s = taken.deflection_m, taken.deflection_rate_m_s
+                accel_m_s2 = taken.sprung_accel_m_s2
             sequences = self.sequences
             kind = sequences.observe(sequence)
             faults = 0
@@ -282,8 +286,10 @@ class ControllerNode(Node):
         # the active strategies' force as is, NaN damping and current.
         force, damping_n_s_m, current_a = semi_active_command(strategy, force, rate_m_s, runtime.failsafe,
                                                               runtime.settings.failsafe_damping_n_s_m)
-        data = pack(ENCAPSULATION, sec, nanosec, 1, b"", sequence, force, damping_n_s_m, current_a, strategy.rho,
-                    len(alpha), *alpha, runtime.failsafe)
+        kind = (_DAMPER_DAMPING if damping_n_s_m == damping_n_s_m else
+                _DAMPER_CURRENT if current_a == current_a else _DAMPER_NONE)  # x == x: not NaN
+        data = pack(ENCAPSULATION, sec, nanosec, 1, b"", sequence, force, kind, damping_n_s_m, current_a,
+                    strategy.rho, len(alpha), *alpha, runtime.failsafe)
         self.compute_statistics.record(math.nan, (time.monotonic_ns() - start) * 1e-9)
         self._command_pub.publish(data)
 
@@ -328,7 +334,8 @@ class ControllerNode(Node):
         status.failsafe_active = runtime.failsafe
         text = describe_faults(status.fault_flags)
         if self.loop is not None and self.loop.body_errors:
-            text = (text + "; " if text else "") + f"{self.loop.body_errors} loop errors, last: {self.loop.last_error!r}"
+            errors = f"{self.loop.body_errors} loop errors, last: {self.loop.last_error!r}"
+            text = (text + "; " if text else "") + errors
         status.fault_text = text
         self._status_pub.publish(status)
 

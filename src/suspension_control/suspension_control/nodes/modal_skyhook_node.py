@@ -228,8 +228,9 @@ class ModalSkyhookNode(Node):
             self.saturated_updates += saturated
         sec, nanosec = stamp
         for publisher, force in zip(self._publishers, forces):
-            publisher.publish(_PACK_COMMAND(ENCAPSULATION, sec, nanosec, 1, b"", sequence, force, math.nan, math.nan,
-                                            math.nan, 0, failsafe))
+            publisher.publish(_PACK_COMMAND(ENCAPSULATION, sec, nanosec, 1, b"", sequence, force,
+                                            ForceCommand.DAMPER_COMMAND_NONE, math.nan, math.nan, math.nan, 0,
+                                            failsafe))
         self.updates += 1
         self._last_answered = sequence
 
