@@ -70,6 +70,7 @@ ROAD_RMS_M = 0.005
 #: The comparison of :func:`compare` (strategy name -> the parameters beside it).
 COMPARED: dict[str, dict[str, Any]] = {
     "semi_clipped": {"controller_file": "config/controllers/lti_comfort.yaml"},
+    "semi_lpv": {"controller_file": "config/controllers/semi_lpv.yaml", "rho_min": 0.0, "rho_max": 1.0},
     "semi_skyhook_two_state": {},
     "semi_skyhook_continuous": {},
     "semi_add": {},
