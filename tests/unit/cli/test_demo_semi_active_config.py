@@ -51,7 +51,7 @@ def test_the_road_speed_of_each_scenario_gives_the_energy_per_km_distance() -> N
 
 def test_a_missing_damper_file_is_refused_naming_the_field(tmp_path: Path) -> None:
     doc = yaml.safe_load(DEMO_FILE.read_text())
-    doc["demo"]["damper_file"] = "config/vehicle/no_such_damper.yaml"
+    doc["demo"]["damper_file"] = str(tmp_path / "no_such_damper.yaml")
     path = tmp_path / "demo.yaml"
     path.write_text(yaml.safe_dump(doc))
     with pytest.raises(ConfigError, match=r"demo\.damper_file") as caught:
