@@ -19,10 +19,11 @@ demo:
     - label: step
       scenario_file: config/scenarios/step_reference.yaml   # -4 cm at t = 5 s, 10 s
     - label: bump
-      scenario_file: config/scenarios/bump.yaml             # 5 cm, 1 m long, at 10 m/s, 4 s
+      scenario_file: config/scenarios/bump.yaml             # 5 cm, 1 m long, at 10 m/s, at t = 1 s
+      duration_s: 3.0       # 1.9 s after the bump (the scenario's 4 s: longer than the demo's 3 minutes allow)
     - label: iso8608_c
       scenario_file: config/scenarios/iso8608_class_c.yaml  # 20 m/s
-      duration_s: 5.0       # 1 s fade-in, then 4 s (80 m) of class C: the whole demo within 3 minutes
+      duration_s: 4.0       # 1 s fade-in, then 3 s (60 m) of class C
   # The damper map of actuator_semi_active.yaml's damper_file: the analysis checks the semi-active
   # runs' forces against it (analyze --damper-file).
   damper_file: config/vehicle/semi_active_damper.yaml

@@ -38,9 +38,9 @@ def test_semi_active_runs_are_the_semi_labelled_ones_on_the_semi_active_plant(tm
     actuator = yaml.safe_load((REPO / "config/vehicle/actuator_semi_active.yaml").read_text())["actuator"]
     assert demo["damper_file"] == str(REPO / "config/vehicle" / actuator["damper_file"])
     assert all(g.damper_file == demo["damper_file"] for g in groups)
-    # ISO 8608: the demo's duration; the step and bump their own.
-    assert "duration_s:=5.0" in groups[2].specs[0].plant.argv()
-    assert not any(a.startswith("duration_s:=") for a in groups[1].specs[0].plant.argv())
+    # The bump and ISO 8608: the demo's durations; the step its own (10 s, as the bump comparison's).
+    assert "duration_s:=3.0" in groups[1].specs[0].plant.argv() and "duration_s:=4.0" in groups[2].specs[0].plant.argv()
+    assert not any(a.startswith("duration_s:=") for a in groups[0].specs[0].plant.argv())
 
 
 def test_the_road_speed_of_each_scenario_gives_the_energy_per_km_distance() -> None:

@@ -351,12 +351,12 @@ def _actuator_section(kpis: Sequence[ActuatorKpis], checks: Sequence[DamperCheck
     if not has_actuator_records(kpis):
         return []
     speeds = sorted({k.speed_m_s for k in kpis if math.isfinite(k.speed_m_s)})
-    distance = (f"the distance driven at {', '.join(f'{v:g}' for v in speeds)} m/s" if speeds else
-                "no speed given (analyze --speed): no energy per km")
+    distance = (f"energy per km of the distance driven at {', '.join(f'{v:g}' for v in speeds)} m/s" if speeds else
+                "no energy per km (no speed given: analyze --speed)")
     where = f" over the window {format_window(window_s)}" if window_s is not None and window_s != (None, None) else ""
     return ["## Actuator and semi-active damper", "",
-            f"Power drawn (actuator_power_w) and energy{where}, per km of {distance}; n/a: the ideal actuator "
-            "(its power is not modelled) or an active actuator (no damper level).", "",
+            f"Power drawn (actuator_power_w) and energy{where}; {distance}. n/a: the ideal actuator (its power is "
+            "not modelled), or no damper level (an active actuator).", "",
             kpi_table_markdown(kpis, ACTUATOR_COLUMNS),
             "Semi-active runs: every force applied over a step against the deflection rate that started it "
             f"(dissipative: u v <= {DISSIPATIVE_TOLERANCE_W:g} W; inside the damper's map within "
