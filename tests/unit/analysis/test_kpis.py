@@ -169,3 +169,12 @@ def test_window_errors() -> None:
     with pytest.raises(ValueError, match="finite"):
         compute_kpis(run, window_s=(float("nan"), 1.0))
     assert check_window(None) == (None, None) and check_window((1.0, None)) == (1.0, None)
+
+
+def test_rms_deflection_of_a_sine_and_over_a_window() -> None:
+    # z_def = A sin(2 pi f t) over whole periods: RMS A / sqrt(2); over a window of constant z_def: |z_def|.
+    run = _run(n=4000)
+    t = run.time_s
+    run.signals["deflection_m"] = np.where(t < 3.0, 0.02 * np.sin(2 * np.pi * 2.0 * t), -0.01)
+    assert compute_kpis(run, window_s=(None, 2.9995)).rms_deflection_m == pytest.approx(0.02 / math.sqrt(2), rel=1e-9)
+    assert compute_kpis(run, window_s=(3.0, None)).rms_deflection_m == pytest.approx(0.01, rel=1e-12)

@@ -143,14 +143,15 @@ def test_bag_with_other_topic_names_and_unknown_topics(tmp_path: Path) -> None:
         assert read_bag(empty).complete
 
 
-def test_kpis_csv_appends_final_deflection_and_keeps_the_other_columns(bags, tmp_path: Path) -> None:
+def test_kpis_csv_appends_final_and_rms_deflection_and_keeps_the_other_columns(bags, tmp_path: Path) -> None:
     result = analyze_bags([bags["passive"]], tmp_path / "o", figures=False)
     header = (tmp_path / "o" / "kpis.csv").read_text().splitlines()[0].split(",")
     assert header == [
         "label", "duration_s", "samples", "step_time_s", "rms_accel_m_s2", "peak_accel_m_s2", "wk_rms_accel_m_s2",
         "peak_sprung_displacement_m", "sprung_overshoot_m", "settling_time_s", "peak_abs_deflection_m",
         "end_stop_time_s", "tire_force_std_ratio", "tire_force_peak_ratio", "contact_loss_time_s",
-        "rms_actuator_force_n", "mean_abs_actuator_power_w", "mean_actuator_power_w", "final_deflection_m"]
+        "rms_actuator_force_n", "mean_abs_actuator_power_w", "mean_actuator_power_w", "final_deflection_m",
+        "rms_deflection_m"]
     table = (tmp_path / "o" / "kpis.md").read_text().splitlines()[0]
     assert table.endswith("| mean \\|P\\| [W] | final z_def [mm] |")
     assert result.kpis[0].final_deflection_m == pytest.approx(0.0, abs=1e-4)   # back to static after the step

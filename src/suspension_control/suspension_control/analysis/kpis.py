@@ -20,6 +20,7 @@ Definitions (all SI):
   actuator puts into the car and F z_def' < 0 power it absorbs (a damper: always < 0).
 - ``final_deflection_m``: mean z_def over the last :data:`FINAL_DEFLECTION_WINDOW_S`
   (the static sag under a payload, for example).
+- ``rms_deflection_m``: RMS of z_def (the travel used on a random road).
 
 A time window (``compute_kpis(run, window_s=(t0, t1))``, either side None: open) takes
 every KPI over the samples with ``t0 <= t <= t1`` (``duration_s`` and ``samples``
@@ -88,6 +89,7 @@ class RunKpis:
     mean_abs_actuator_power_w: float
     mean_actuator_power_w: float
     final_deflection_m: float
+    rms_deflection_m: float
 
     def as_dict(self) -> dict[str, Any]:
         """Field name to value."""
@@ -281,6 +283,7 @@ def compute_kpis(run: RunData, *, step_time_s: float | None = None, settling_fra
         mean_abs_actuator_power_w=float(np.mean(np.abs(power))),
         mean_actuator_power_w=float(np.mean(power)),
         final_deflection_m=float(np.mean(z_def[t >= t[-1] - FINAL_DEFLECTION_WINDOW_S])),
+        rms_deflection_m=rms(z_def),
     )
 
 
