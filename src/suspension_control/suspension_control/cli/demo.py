@@ -398,26 +398,30 @@ class SimTimeProgress:
         self._rclpy.shutdown(context=self._context)
 
 
-def scenario_duration_s(path: Path) -> float | None:
-    """The scenario's duration if the file states one (for the progress display only)."""
+def _scenario_value(path: Path, *keys: str) -> float | None:
+    """A number the scenario file states under ``scenario:`` (``keys``: nested), or None.
+
+    The plant checks the file when it starts; the demo only reads what it can for its own use.
+    """
     try:
         data = load_yaml_file(path)
-        scenario = data.get("scenario", data) if isinstance(data, dict) else {}
-        value = scenario.get("duration_s")
+        value: Any = data.get("scenario", data) if isinstance(data, dict) else {}
+        for key in keys:
+            value = value.get(key)
         return float(value) if value is not None else None
     except (ConfigError, AttributeError, TypeError, ValueError):
         return None
 
 
+def scenario_duration_s(path: Path) -> float | None:
+    """The scenario's duration if the file states one (for the progress display only)."""
+    return _scenario_value(path, "duration_s")
+
+
 def scenario_speed_m_s(path: Path) -> float | None:
     """The road's speed if the scenario states one (``road.speed_m_s``: the distance of the energy per km)."""
-    try:
-        data = load_yaml_file(path)
-        scenario = data.get("scenario", data) if isinstance(data, dict) else {}
-        value = (scenario.get("road") or {}).get("speed_m_s")
-        return float(value) if value is not None and float(value) > 0 else None
-    except (ConfigError, AttributeError, TypeError, ValueError):
-        return None
+    speed = _scenario_value(path, "road", "speed_m_s")
+    return speed if speed is not None and speed > 0 else None
 
 
 def analyse(group: ScenarioRuns) -> None:
