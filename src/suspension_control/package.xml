@@ -14,7 +14,8 @@
   <exec_depend>suspension_msgs</exec_depend>
   <exec_depend>suspension_core</exec_depend>
   <exec_depend>suspension_ros</exec_depend>
-  <!-- Only the demo needs it: it starts plant_node as a process (no import). -->
+  <!-- The demo starts plant_node as a process; the sweeps (suspension_control.sweeps) step its
+       2-DOF backend in their own process (docs/architecture.md, rule 3). -->
   <exec_depend>quarter_car_sim</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>

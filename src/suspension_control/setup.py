@@ -29,6 +29,7 @@ setup(
             "responder = suspension_control.nodes.responder:main",
             "bag = suspension_control.cli.bag:main",
             "compose = suspension_control.cli.compose:main",
+            "sweep = suspension_control.cli.sweep:main",
         ],
         # Node classes a composed graph can hold (suspension_ros.composition).
         "suspension_components": [

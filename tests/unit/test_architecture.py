@@ -40,6 +40,10 @@ ROS_CLIENT_LIBRARIES = ("rclpy", "rcl_interfaces")
 #: function (it runs only when the demo shows progress; the demo itself starts every node
 #: as a process).
 ROS_CLIENT_EXCEPTIONS = ("suspension_control.cli.demo",)
+#: The one exception to "suspension_control imports nothing of quarter_car_sim": the sweeps (studies
+#: of many closed loops) run the plant's 2-DOF backend and actuator with the runtime in one process,
+#: without ROS, rather than a copy of the plant.
+PLANT_IMPORT_EXCEPTIONS = ("suspension_control.sweeps",)
 
 
 @pytest.fixture(scope="module")
@@ -93,8 +97,17 @@ def test_the_plant_package_imports_nothing_of_the_control_package(imports) -> No
 
 
 def test_the_control_package_imports_nothing_of_the_plant_package(imports) -> None:
-    found = _violations(imports, "suspension_control", ("quarter_car_sim",))
+    found = [_line(item) for item in imports
+             if _in(item.module, "suspension_control") and _in(item.target, "quarter_car_sim")
+             and not any(_in(item.module, allowed) for allowed in PLANT_IMPORT_EXCEPTIONS)]
     assert not found, _report(found)
+
+
+def test_only_the_sweeps_import_the_plant_and_they_do(imports) -> None:
+    # The exception is used (else it should go), and is the sweeps' alone: not the runtime's, not a node's.
+    importers = {item.module for item in imports
+                 if _in(item.module, "suspension_control") and _in(item.target, "quarter_car_sim")}
+    assert importers and all(any(_in(m, allowed) for allowed in PLANT_IMPORT_EXCEPTIONS) for m in importers), importers
 
 
 def test_runtime_imports_nothing_of_design(imports) -> None:

@@ -1,0 +1,123 @@
+"""The Monte Carlo sweep's file, its samples and its task function (suspension_control.sweeps.monte_carlo).
+
+Bad distributions are refused in one line naming the file and the field (through the command too,
+exit 2); the nominal car gives exactly the criterion's nominal terms; an unstable car is a result
+(``stable`` False), not an error; a sample's car depends on the seed and its index only.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+import yaml
+
+from suspension_control.cli.sweep import main as sweep_main
+from suspension_control.design.criterion import TERM_NAMES, controller_terms, passive_terms
+from suspension_control.sweeps.monte_carlo import evaluate_task, load_monte_carlo
+from suspension_core.cli import EXIT_USAGE
+from suspension_core.controller_file import load_vertex_controllers
+from suspension_core.errors import ConfigError
+from suspension_core.linear_models import ActuatorLag
+from suspension_core.vehicle import load_vehicle
+
+REPO = Path(__file__).resolve().parents[3]
+LTI_FILE = REPO / "config" / "controllers" / "lti_comfort.yaml"
+
+
+def _block(**overrides) -> dict:
+    block = {"kind": "monte_carlo", "samples": 3, "seed": 7,
+             "strategies": [{"name": "passive"}, {"name": "lti", "controller_file": str(LTI_FILE)}],
+             "nominal": {"actuator_bandwidth_hz": 20.0},
+             "parameters": {"sprung_mass_kg": {"distribution": "uniform", "low": 300.0, "high": 400.0}}}
+    block.update(overrides)
+    return block
+
+
+@pytest.mark.parametrize("spec, field, words", [
+    ({"distribution": "uniform", "low": 400.0, "high": 300.0}, "sprung_mass_kg.high", "must be > low"),
+    ({"distribution": "uniform", "low": 300.0, "high": 300.0}, "sprung_mass_kg.high", "must be > low"),
+    ({"distribution": "uniform", "low": -10.0, "high": 300.0}, "sprung_mass_kg.low", "> 0"),
+    ({"distribution": "normal", "mean": 315.0, "std": 0.0}, "sprung_mass_kg.std", "must be > 0"),
+    ({"distribution": "lognormal", "mean": 315.0, "std": -1.0}, "sprung_mass_kg.std", "must be > 0"),
+    ({"distribution": "normal", "mean": 315.0, "std": 120.0}, "sprung_mass_kg.std", "cannot take"),
+    ({"distribution": "triangular", "low": 1.0, "high": 2.0}, "sprung_mass_kg.distribution", "expected one of"),
+    ({"distribution": "uniform", "low": 300.0}, "sprung_mass_kg.high", "required"),
+])
+def test_a_bad_distribution_is_refused_naming_its_field(spec, field, words) -> None:
+    with pytest.raises(ConfigError) as caught:
+        load_monte_carlo(_block(parameters={"sprung_mass_kg": spec}), "mc.yaml", [])
+    assert caught.value.field == f"sweep.parameters.{field}" and words in caught.value.problem
+    assert "\n" not in str(caught.value)
+
+
+def test_noise_may_be_zero_but_not_negative() -> None:
+    ok = {"deflection_noise_m": {"distribution": "uniform", "low": 0.0, "high": 1e-3}}
+    load_monte_carlo(_block(parameters=ok), "mc.yaml", [])
+    with pytest.raises(ConfigError, match="deflection_noise_m.std"):
+        load_monte_carlo(_block(parameters={"deflection_noise_m": {"distribution": "normal", "mean": 1e-4,
+                                                                   "std": 1e-4}}), "mc.yaml", [])
+    with pytest.raises(ConfigError, match="unknown parameter"):
+        load_monte_carlo(_block(parameters={"payload_kg": {"distribution": "uniform", "low": 1, "high": 2}}),
+                         "mc.yaml", [])
+
+
+def test_the_command_refuses_a_bad_distribution_in_one_line(tmp_path: Path, capsys) -> None:
+    config = tmp_path / "bad.yaml"
+    block = _block(parameters={"tire_stiffness_n_m": {"distribution": "normal", "mean": 2e5, "std": -5.0}})
+    config.write_text(yaml.safe_dump({"sweep": block}))
+    assert sweep_main([str(config), "--output", str(tmp_path / "out")]) == EXIT_USAGE
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("sweep: error: ") and str(config) in lines[0]
+    assert "sweep.parameters.tire_stiffness_n_m.std" in lines[0]
+    assert not (tmp_path / "out" / "results.parquet").exists()
+
+
+def test_a_strategy_that_is_not_a_sweep_strategy_is_refused() -> None:
+    with pytest.raises(ConfigError, match=r"strategies\[0\]\.strategy"):
+        load_monte_carlo(_block(strategies=[{"name": "semi", "strategy": "semi_add"}]), "mc.yaml", [])
+    with pytest.raises(ConfigError, match=r"strategies\[0\]\.no_such_parameter"):
+        load_monte_carlo(_block(strategies=[{"name": "passive", "no_such_parameter": 1}]), "mc.yaml", [])
+
+
+def test_a_sample_depends_on_the_seed_and_its_index_only() -> None:
+    three = load_monte_carlo(_block(samples=3), "mc.yaml", []).tasks()
+    five = load_monte_carlo(_block(samples=5), "mc.yaml", []).tasks()
+    assert [t["task_id"] for t in three] == ["s0000-passive", "s0000-lti", "s0001-passive", "s0001-lti",
+                                             "s0002-passive", "s0002-lti"]
+    assert three == five[:6]
+    masses = [t["sprung_mass_kg"] for t in three[::2]]
+    assert len(set(masses)) == 3 and all(300.0 <= m <= 400.0 for m in masses)
+    assert three[0]["sprung_mass_kg"] == three[1]["sprung_mass_kg"]   # one car for every strategy
+    other_seed = load_monte_carlo(_block(seed=8), "mc.yaml", []).tasks()
+    assert other_seed[0]["sprung_mass_kg"] != three[0]["sprung_mass_kg"]
+
+
+def test_the_nominal_sample_gives_the_nominal_criterion_terms_exactly() -> None:
+    sweep = load_monte_carlo(_block(), "mc.yaml", [])
+    vehicle = load_vehicle(REPO / "config" / "vehicle" / "renault_scenic.yaml")
+    actuator = ActuatorLag(20.0)
+    lti = load_vertex_controllers(LTI_FILE)
+    expected = {
+        "passive": passive_terms(vehicle, actuator),
+        "lti": controller_terms(vehicle, lti.blended((), form="continuous"), lti.c0_n_s_per_m, lti.inputs, actuator),
+    }
+    for label, terms in expected.items():
+        row = evaluate_task(sweep, sweep.nominal_task(label), time_domain=False)
+        assert row["stable"] is True and row["max_pole_real_1_s"] < 0.0
+        assert [row[name] for name in TERM_NAMES] == [float(t) for t in terms]   # exactly
+        assert row["hinf_zs_acc"] > 0.0 and row["hinf_zdef"] > 0.0
+
+
+def test_an_unstable_sample_is_reported_unstable_not_an_error() -> None:
+    sweep = load_monte_carlo(_block(), "mc.yaml", [])
+    # The comfort LTI through a 0.5 Hz actuator: a pole in the right half-plane.
+    task = dict(sweep.nominal_task("lti"), actuator_bandwidth_hz=0.5)
+    row = evaluate_task(sweep, task)
+    assert row["stable"] is False and row["max_pole_real_1_s"] > 0.0
+    assert all(math.isnan(row[name]) for name in (*TERM_NAMES, "hinf_zs_acc", "hinf_zdef"))
+    # The time domain still ran (the force bound holds the slow divergence within the travel of the run).
+    assert all(math.isfinite(row[f"{s}_peak_abs_deflection_m"]) for s in ("step", "road"))
+    nominal = evaluate_task(sweep, sweep.nominal_task("lti"))
+    assert nominal["road_failsafe_updates"] == 0 and nominal["step_failsafe_updates"] == 0
+    assert nominal["road_rms_deflection_m"] != row["road_rms_deflection_m"]
