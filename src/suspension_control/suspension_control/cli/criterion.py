@@ -1,7 +1,8 @@
 """``criterion``: grid study of the performance criterion J_v (docs/method.md Sections 2 and 5).
 
 Evaluates the LTI H-infinity design on a grid of (rho1, rho2) (and optionally Skyhook on
-a grid of (alpha, c_sky)), on every core with progress, and writes to an output folder:
+a grid of (alpha, c_sky)), on every core with progress (the sweep engine, docs/sweeps.md;
+``--scheduler tcp://HOST:PORT`` for a Dask cluster), and writes to an output folder:
 ``lti_grid.csv``, ``optima.yaml``, J_v contour maps for both reference weightings, and
 Bode magnitude plots (passive, both optimal LTI designs, the LPV controller frozen at
 several rho). Example::
@@ -11,7 +12,8 @@ several rho). Example::
 
 Exit status (src/suspension_core/suspension_core/cli.py): 0 written; 2 bad input, nothing
 done (a design or LPV file missing or invalid, a bad option, an output folder or Skyhook
-file that cannot be written: all found before the grid study); 1 an output could not be
+file that cannot be written: all found before the grid study; a ``--scheduler`` that cannot
+be reached within 30 s or has no worker); 1 an output could not be
 written (each file is written to a temporary name and renamed: never half a file).
 """
 from __future__ import annotations
@@ -134,6 +136,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help="override the unit convention of the weights, LENGTH:FORCE (e.g. m:N, cm:N, m:kN)")
     parser.add_argument("--gamma-relaxation", type=float, default=None, help="override the design file's value")
     parser.add_argument("--workers", type=int, default=None, help="processes (default: every core)")
+    parser.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
+                        help="run the grid points on this Dask cluster instead (docs/sweeps.md)")
     parser.add_argument("--lpv", default=None, help="LPV vertex-controller file to add to the Bode plot, frozen at rho")
     parser.add_argument("--skyhook", action="store_true", help="also tune Skyhook on (alpha, c_sky)")
     parser.add_argument("--skyhook-c-range", type=float, nargs=2, default=(200.0, 12000.0), metavar=("MIN", "MAX"))
@@ -161,8 +165,13 @@ def main(args: Sequence[str] | None = None) -> int:
     except (UsageError, ConfigError, ControllerFileError) as exc:
         print_error(PROG, exc)
         return EXIT_USAGE
+    from suspension_control.sweeps.engine import SweepError
+
     try:
         return _study(opts, spec, weights, lpv, out)
+    except SweepError as exc:  # the --scheduler cannot be reached or has no worker: nothing computed
+        print_error(PROG, f"--{exc}" if str(exc).startswith("scheduler") else exc)
+        return EXIT_USAGE
     except OSError as exc:  # writable at the check; e.g. the disk filled during the study
         print_error(PROG, f"output folder {out}: cannot write {Path(exc.filename or out).name}: "
                           f"{exc.strerror or exc}")
@@ -200,7 +209,7 @@ def _study(opts: argparse.Namespace, spec, weights, lpv, out: Path) -> int:
     v_sets = {"comfort": V_COMFORT, "roadholding": V_ROADHOLDING}
     sensors = spec.sensors
     study = lti_grid(vehicle, weights, grid, grid, gamma_relaxation=relax, workers=opts.workers,
-                     progress=not opts.quiet, sensors=sensors)
+                     progress=not opts.quiet, sensors=sensors, scheduler=opts.scheduler)
     write_grid_csv(out / "lti_grid.csv", study, v_sets)
     units = f"{weights.units.length_unit}:{weights.units.force_unit}"
     optima = {"units": units, "gamma_relaxation": relax, "grid_points": int(opts.points) ** 2,
@@ -227,7 +236,8 @@ def _study(opts: argparse.Namespace, spec, weights, lpv, out: Path) -> int:
         alphas = np.linspace(0.0, 1.0, opts.points)
         c_values = np.linspace(opts.skyhook_c_range[0], opts.skyhook_c_range[1], opts.points)
         sky = grid_study(skyhook_point, (vehicle,), ("alpha", "c_sky_n_s_per_m"), alphas, c_values, study.passive,
-                         workers=opts.workers, progress=not opts.quiet, label="Skyhook grid")
+                         workers=opts.workers, progress=not opts.quiet, label="Skyhook grid",
+                         scheduler=opts.scheduler)
         write_grid_csv(out / "skyhook_grid.csv", sky, v_sets)
         for name, v in v_sets.items():
             optima[f"skyhook_{name}"] = sky.optimum(v)

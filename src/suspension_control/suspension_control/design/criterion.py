@@ -2,16 +2,14 @@
 
 ``I_{f1->f2}(x) = sqrt(integral_{f1}^{f2} |x(j 2 pi f)|^2 df)`` on the closed-loop
 transfers from the road z_r, and ``J_v`` over a grid S of design parameters, each term
-normalized by its largest value over S. Plain numpy (plus concurrent.futures for grids),
-no ROS.
+normalized by its largest value over S. Plain numpy (grids run on the sweep engine,
+:mod:`suspension_control.sweeps.engine`), no ROS.
 """
 from __future__ import annotations
 
+import functools
 import math
-import os
-import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import Callable, Sequence
 
@@ -144,74 +142,53 @@ class GridStudy:
         }
 
 
-#: Largest number of grid points one worker task evaluates (a point costs ~0.1 s, a task
-#: adds well under 1 ms: small tasks keep the workers busy to the end).
-MAX_CHUNK_POINTS = 4
-
-
-def _evaluate_chunk(task: tuple) -> list[tuple]:
-    """Worker: evaluate ``point_function`` on a chunk of grid points (runs in a child process)."""
-    point_function, args, points = task
-    out = []
-    for i, j, a, b in points:
-        try:
-            terms, extra = point_function(a, b, *args)
-            out.append((i, j, terms, extra, None))
-        except Exception as exc:  # noqa: BLE001 - a failed point is recorded, the study goes on
-            out.append((i, j, None, None, f"{type(exc).__name__}: {exc}"))
-    return out
+def _grid_point(task: dict, point_function: Callable, args: tuple) -> dict:
+    """Sweep task (on a worker): one grid point's four terms and extras, as flat results."""
+    terms, extra = point_function(task["value0"], task["value1"], *args)
+    terms = np.asarray(terms, dtype=float)
+    if terms.shape != (len(TERM_NAMES),):
+        raise ValueError(f"the point function returned terms of shape {terms.shape}, not ({len(TERM_NAMES)},)")
+    return {**{name: float(t) for name, t in zip(TERM_NAMES, terms)}, **{f"extra:{k}": v for k, v in extra.items()}}
 
 
 def grid_study(point_function: Callable, args: tuple, names: tuple[str, str], values0: Sequence[float],
                values1: Sequence[float], passive: np.ndarray, workers: int | None = None,
-               progress: bool = True, label: str = "grid") -> GridStudy:
+               progress: bool = True, label: str = "grid", scheduler: str | None = None) -> GridStudy:
     """Evaluate ``point_function(a, b, *args) -> (terms, extra_dict)`` on a 2-D grid.
 
-    Runs on ``workers`` processes (default: every core) in chunks, printing progress to
-    stderr. ``point_function`` must be a module-level function (it is pickled).
+    One sweep task per grid point on the sweep engine
+    (:func:`suspension_control.sweeps.engine.run_sweep`, in memory: nothing written):
+    ``workers`` processes of an embedded cluster (default: every core) or the Dask cluster
+    at ``scheduler``, with progress on stderr. ``point_function`` must be a module-level
+    function (it is pickled). A point whose function raises is NaN in ``terms`` and listed
+    in ``errors``; the results do not depend on the number of workers.
 
-    With several workers the first point is evaluated here before the pool starts: a
-    forked worker then inherits what it prepared once per process (the compiled cvxpy
-    problem of the LMI synthesis, 0.5-0.9 s). Chunks are small (at most
-    ``MAX_CHUNK_POINTS``) so that the workers end together.
+    Raises
+    ------
+    suspension_control.sweeps.engine.SweepError
+        The scheduler is unreachable or has no worker.
     """
+    from suspension_control.sweeps.engine import run_sweep
+
     values0, values1 = np.asarray(values0, dtype=float), np.asarray(values1, dtype=float)
-    points = [(i, j, float(a), float(b)) for i, a in enumerate(values0) for j, b in enumerate(values1)]
-    workers = max(1, min(workers or os.cpu_count() or 1, len(points)))
-    chunk = max(1, min(MAX_CHUNK_POINTS, len(points) // (8 * workers)))
-    terms = np.full((len(values0), len(values1), 4), np.nan)
+    # Zero-padded ids: the engine orders records by task_id, which is then the grid's order.
+    tasks = [{"task_id": f"{i:05d}-{j:05d}", "index0": i, "index1": j, "value0": float(a), "value1": float(b)}
+             for i, a in enumerate(values0) for j, b in enumerate(values1)]
+    terms = np.full((len(values0), len(values1), len(TERM_NAMES)), np.nan)
     extra: dict[str, np.ndarray] = {}
     errors: list[str] = []
     start = time.perf_counter()
-    done = 0
-
-    def collect(results: list[tuple]) -> None:
-        nonlocal done
-        for i, j, t, e, err in results:
-            done += 1
-            if err is not None:
-                errors.append(f"{names[0]}={values0[i]:.4g}, {names[1]}={values1[j]:.4g}: {err}")
-                continue
-            terms[i, j] = t
-            for key, val in e.items():
-                extra.setdefault(key, np.full(terms.shape[:2], np.nan))[i, j] = val
-        if progress:
-            elapsed = time.perf_counter() - start
-            print(f"\r[{label}] {done}/{len(points)} points, {elapsed:.1f} s", end="", file=sys.stderr, flush=True)
-
-    if workers == 1:
-        chunks = [points[k:k + chunk] for k in range(0, len(points), chunk)]
-        for c in chunks:
-            collect(_evaluate_chunk((point_function, args, c)))
-    else:
-        collect(_evaluate_chunk((point_function, args, points[:1])))
-        rest = points[1:]
-        tasks = [(point_function, args, rest[k:k + chunk]) for k in range(0, len(rest), chunk)]
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            for result in pool.map(_evaluate_chunk, tasks):
-                collect(result)
-    if progress:
-        print(file=sys.stderr)
+    run = run_sweep(tasks, functools.partial(_grid_point, point_function=point_function, args=args), None,
+                    scheduler=scheduler, workers=workers, progress=progress, label=label)
+    for record in run.records:
+        i, j = record["index0"], record["index1"]
+        if record["error"] is not None:
+            errors.append(f"{names[0]}={values0[i]:.4g}, {names[1]}={values1[j]:.4g}: {record['error']}")
+            continue
+        terms[i, j] = [record[name] for name in TERM_NAMES]
+        for key, val in record.items():
+            if key.startswith("extra:"):
+                extra.setdefault(key[len("extra:"):], np.full(terms.shape[:2], np.nan))[i, j] = val
     return GridStudy(names=names, values=(values0, values1), terms=terms, extra=extra, errors=errors,
                      passive=np.asarray(passive, dtype=float), elapsed_s=time.perf_counter() - start)
 

@@ -1,6 +1,6 @@
 """Grid studies of the LTI H-infinity design and of Skyhook over the criterion.
 
-Module-level point functions so that the grid can run on several processes. Plain
+Module-level point functions so that the grid can run on several processes (the sweep engine). Plain
 Python, no ROS.
 """
 from __future__ import annotations
@@ -41,8 +41,9 @@ def gamma_floor(weights: WeightParameters, rho1: float) -> float:
 
 def lti_grid(vehicle: VehicleParameters, weights: WeightParameters, rho1_values: Sequence[float],
              rho2_values: Sequence[float], gamma_relaxation: float = 0.0, workers: int | None = None,
-             progress: bool = True, sensors: SensorModel | None = None) -> GridStudy:
-    """J_v grid of the LTI H-infinity design over (rho1, rho2) (axis 0 = rho1)."""
+             progress: bool = True, sensors: SensorModel | None = None, scheduler: str | None = None) -> GridStudy:
+    """J_v grid of the LTI H-infinity design over (rho1, rho2) (axis 0 = rho1), on the sweep engine
+    (``workers`` embedded processes, or the Dask cluster at ``scheduler``)."""
     return grid_study(lti_point, (vehicle, weights, gamma_relaxation, sensors), ("rho1", "rho2"), rho1_values,
                       rho2_values, passive_terms(vehicle), workers=workers, progress=progress,
-                      label="H-infinity grid")
+                      label="H-infinity grid", scheduler=scheduler)

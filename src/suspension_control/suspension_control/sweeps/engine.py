@@ -136,9 +136,15 @@ def _prepare_tasks(tasks: Sequence[Mapping]) -> list[dict]:
     return prepared
 
 
+#: Longest error text recorded for a task (a long exception message is cut).
+_ERROR_CHARS = 500
+
+
 def _one_line(exc: BaseException) -> str:
-    text = str(exc).strip().splitlines()
-    return f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
+    """``Type: message`` on one line (line breaks and runs of blanks as one space)."""
+    text = " ".join(str(exc).split())
+    line = f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+    return line if len(line) <= _ERROR_CHARS else line[:_ERROR_CHARS - 3] + "..."
 
 
 def _record(task: dict, digest: str, results: Mapping | None, error: str | None, wall_time_s: float) -> dict:
@@ -211,8 +217,10 @@ def _write_part(folder: Path, records: list[dict], run_id: str, sequence: int) -
 
     name = f"{_PART_PREFIX}{run_id}-{sequence:06d}{_PART_SUFFIX}"
     temporary = folder / f".{name}.tmp"
+    names = list(dict.fromkeys(name for record in records for name in record))  # from_pylist sees only the first
     try:
-        pq.write_table(pa.Table.from_pylist(records), temporary)
+        table = pa.Table.from_pydict({name: [record.get(name) for record in records] for name in names})
+        pq.write_table(table, temporary)
     except pa.ArrowException as exc:
         temporary.unlink(missing_ok=True)
         raise SweepError(f"{folder}: cannot write the records ({_one_line(exc)})") from None
@@ -301,8 +309,10 @@ def _client(scheduler: str | None, workers: int, timeout_s: float) -> Iterator[A
 
     if scheduler is None:
         with _quiet_distributed(logging.ERROR):
+            # No dashboard; the scheduler's HTTP endpoint on a free port (not 8787, which another may hold).
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=None, silence_logs=logging.ERROR)
+                                   dashboard_address=None, scheduler_kwargs={"dashboard_address": ":0"},
+                                   silence_logs=logging.ERROR)
             client = Client(cluster)
         try:
             yield client
@@ -464,8 +474,8 @@ def _run_on(client, pending: list[dict], function: Callable, folder: Path | None
         fresh = []
         for future, result in batch:
             p = task_of.pop(future.key)
-            if isinstance(result, BaseException):  # e.g. KilledWorker: the task killed its workers
-                result = _record(p["task"], p["digest"], None, _one_line(result), float("nan"))
+            if future.status == "error":  # (type, exception, traceback), e.g. KilledWorker or unpicklable
+                result = _record(p["task"], p["digest"], None, _one_line(result[1]), float("nan"))
             fresh.append(result)
             future.release()
         if folder is not None:
