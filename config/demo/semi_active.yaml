@@ -3,7 +3,7 @@
 # quarter car in lockstep, the passive car, the LPV controller (the best active controller of
 # the bump comparison and the self-tuning tables of the README: comfort within 1 % of LTI comfort
 # in cruise, deflection within 10 % of LTI road holding at events, never on a stop) with the
-# ideal actuator and through the 20 Hz actuator, and five semi-active runs on the damper of
+# ideal actuator and through the 20 Hz actuator, and four semi-active runs on the damper of
 # config/vehicle/actuator_semi_active.yaml: the LPV request clipped on the damper's map, the
 # semi-active LPV, continuous Skyhook (J_v 14.60 against two-state's 19.59 in
 # config/controllers/semi_active.yaml) and SH-ADD. Each run on the -4 cm step, the 5 cm bump

@@ -35,7 +35,7 @@ the :class:`ForceRequest` (as the map's ``command`` says); when that is NaN, the
 requested is projected on the map at the present rate (``DamperMap.level_for_force``: a
 request to push with the motion gets the softest setting, one beyond the hard curve the
 hardest). The fail-safe is a fixed level, the one giving the vehicle's passive damping as
-nearly as the map can (:func:`passive_level`); commands returning after it are rate-limited
+nearly as the map can (:meth:`~suspension_core.damper.DamperMap.passive_level`); commands returning after it are rate-limited
 to a level change of ``dt / resume_ramp_time_s`` per sample. The power drawn is the valve's
 ``i^2 R`` at the level.
 
@@ -51,9 +51,8 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Mapping, Optional, Union
 
-import numpy as np
 
-from suspension_core.damper import DamperMap, load_damper_map
+from suspension_core.damper import DamperMap, DamperValve, load_damper_map
 from suspension_core.discretize import discretize
 from suspension_core.errors import ConfigError
 from suspension_core.fields import MappingFields, finite_number, refuse_unknown_fields
@@ -64,8 +63,6 @@ from suspension_core.yaml_io import load_yaml_block
 #: The kinds of actuator an actuator file describes.
 ACTUATOR_KINDS = ("active", "semi_active")
 _TOP_KEY = "actuator"
-#: A requested force counts as outside the damper's map beyond this fraction of the range (rounding).
-_MAP_TOLERANCE = 1e-9
 
 
 class ForceRequest(float):
@@ -315,22 +312,6 @@ class Actuator:
         return ActuatorOutput(self.force_n, rejected, failsafe, saturated, self.power_w)
 
 
-def passive_level(damper: DamperMap, damping_n_s_m: float) -> float:
-    """The fixed setting of ``damper`` nearest the passive damper ``u = -c v`` over the map's rates.
-
-    A linear map: ``(c - c_min) / (c_max - c_min)``, clipped. A curve map: the least-squares
-    fit of ``u(level, v)`` to ``-c v`` over rates uniformly spread across the map's rate
-    span, clipped to [0, 1].
-    """
-    if damper.linear:
-        return damper.level_for_damping(damping_n_s_m, 0.0)
-    rates = np.linspace(damper.rate_m_s[0], damper.rate_m_s[-1], 401)
-    soft = np.interp(rates, damper.rate_m_s, damper.soft_force_n)
-    span = np.interp(rates, damper.rate_m_s, damper.hard_force_n) - soft
-    level = float(np.dot(-damping_n_s_m * rates - soft, span) / np.dot(span, span))
-    return min(max(level, 0.0), 1.0)
-
-
 class SemiActiveDamper:
     """The semi-active damper's state and counters (see the module docstring); an :class:`Actuator`'s interface.
 
@@ -359,17 +340,15 @@ class SemiActiveDamper:
                  resume_ramp_time_s: float = 0.1) -> None:
         self.damper = damper
         self.sample_time_s = float(sample_time_s)
-        tau = damper.response_time_s
-        self._lag = math.exp(-self.sample_time_s / tau) if tau > 0.0 else 0.0
-        self._by_current = damper.command == "current"
-        self.failsafe_level = passive_level(damper, failsafe_damping_n_s_m)
+        self.failsafe_level = damper.passive_level(failsafe_damping_n_s_m)
+        self._valve = DamperValve(damper, self.sample_time_s, self.failsafe_level)
         self.max_resume_step = self.sample_time_s / resume_ramp_time_s if resume_ramp_time_s > 0.0 else math.inf
         self.reset()
 
     def reset(self) -> None:
         """Zero force and counters; the level at the fail-safe's."""
         self.force_n = 0.0
-        self.damper_level = self.failsafe_level
+        self.damper_level = self._valve.level = self.failsafe_level
         self.power_w = self.damper.coil_power_w(self.damper_level)
         self.rejected_commands = 0
         self.failsafe_steps = 0
@@ -380,29 +359,9 @@ class SemiActiveDamper:
 
     def commanded_level(self, command: float | ForceRequest, rate_m_s: float) -> Optional[tuple[float, bool]]:
         """The level a command asks for at ``rate_m_s`` and whether it lay outside the map (clipped);
-        None if the command is not finite (neither the map's command field nor the force)."""
-        damper = self.damper
-        setting = getattr(command, "damper_current_a" if self._by_current else "damping_n_s_m", math.nan)
-        if not math.isnan(setting):
-            if not math.isfinite(setting):
-                return None
-            if self._by_current:
-                span = damper.current_max_a - damper.current_min_a
-                raw = (setting - damper.current_min_a) / span
-                return damper.level_for_current(setting), not -_MAP_TOLERANCE <= raw <= 1.0 + _MAP_TOLERANCE
-            if damper.linear or rate_m_s == 0.0:
-                c_min, c_max = damper.c_min_n_s_m, damper.c_max_n_s_m
-                slack = _MAP_TOLERANCE * max(c_max, 1.0)
-                return damper.level_for_damping(setting, rate_m_s), not c_min - slack <= setting <= c_max + slack
-            force = -setting * rate_m_s
-        else:
-            force = float(command)
-            if not math.isfinite(force):
-                return None
-        soft, hard = damper.force_range_n(rate_m_s)
-        low, high = min(soft, hard), max(soft, hard)
-        slack = _MAP_TOLERANCE * max(high - low, 1.0)
-        return damper.level_for_force(force, rate_m_s), not low - slack <= force <= high + slack
+        None if the command is not finite (:meth:`suspension_core.damper.DamperValve.commanded_level`)."""
+        return self._valve.commanded_level(float(command), getattr(command, "damping_n_s_m", math.nan),
+                                           getattr(command, "damper_current_a", math.nan), rate_m_s)
 
     def apply(self, command_n: Command, deflection_rate_m_s: float) -> ActuatorOutput:
         """Set the damper from a command and give the force over the next sample (the map's, at this rate).
@@ -433,9 +392,8 @@ class SemiActiveDamper:
                 target, self._resuming = _resume_ramp(target, self._target, self.max_resume_step)
                 self.ramped_steps += self._resuming
         self._target = target
-        level = self._lag * self.damper_level + (1.0 - self._lag) * target
-        self.damper_level = level
-        self.force_n = self.damper.force_n(level, deflection_rate_m_s)
+        self.force_n = self._valve.advance(target, deflection_rate_m_s)
+        level = self.damper_level = self._valve.level
         self.power_w = self.damper.coil_power_w(level)
         return ActuatorOutput(self.force_n, rejected, failsafe, saturated, self.power_w, level)
 

@@ -147,6 +147,21 @@ class DamperMap:
             return self.c_min_n_s_m + min(max(level, 0.0), 1.0) * (self.c_max_n_s_m - self.c_min_n_s_m)
         return -self.force_n(level, rate_m_s) / rate_m_s
 
+    def passive_level(self, damping_n_s_m: float) -> float:
+        """The fixed setting nearest the passive damper ``u = -c v``: the fail-safe of plant and controller alike.
+
+        A linear map: ``(c - c_min) / (c_max - c_min)``, clipped. A curve map: the least-squares
+        fit of ``u(level, v)`` to ``-c v`` over rates spread uniformly across the map's rate span,
+        clipped to [0, 1] (a valve in fail-safe holds one setting, whatever the rate).
+        """
+        if self.linear:
+            return self.level_for_damping(damping_n_s_m, 0.0)
+        rates = np.linspace(self.rate_m_s[0], self.rate_m_s[-1], 401)
+        soft = np.interp(rates, self.rate_m_s, self.soft_force_n)
+        span = np.interp(rates, self.rate_m_s, self.hard_force_n) - soft
+        level = float(np.dot(-damping_n_s_m * rates - soft, span) / np.dot(span, span))
+        return min(max(level, 0.0), 1.0)
+
     def coil_power_w(self, level: float) -> float:
         """Electrical power of the valve at setting ``level`` (``i^2 R``) [W]."""
         return self.current_for_level(level) ** 2 * self.coil_resistance_ohm
@@ -228,7 +243,82 @@ def _read_force_velocity_map(block: Any, source: str | Path) -> tuple[tuple[floa
         i = int(weaker[0])
         raise ConfigError(source, f"{prefix}.hard_force_n", f"softer than soft_force_n at rate {rates[i]:.6g} m/s "
                           f"(|{hard[i]:.6g}| < |{soft[i]:.6g}| N)")
+    # Beyond the ends the curves go on with their end segments' slopes: the hard one must stay the stronger.
+    for end, (a, b) in (("first", (0, 1)), ("last", (-2, -1))):
+        soft_slope = abs((soft[b] - soft[a]) / (rates[b] - rates[a]))
+        hard_slope = abs((hard[b] - hard[a]) / (rates[b] - rates[a]))
+        if hard_slope < soft_slope:
+            raise ConfigError(source, f"{prefix}.hard_force_n", f"softer than soft_force_n beyond the {end} rate: its "
+                              f"end segment's slope {hard_slope:.6g} N s/m is below the soft curve's {soft_slope:.6g}")
     return tuple(map(float, rates)), tuple(map(float, soft)), tuple(map(float, hard))
+
+
+class DamperValve:
+    """The damper's setting in time: the command read as a level, the valve's first-order response, the force.
+
+    The one model of how a semi-active damper follows its command, shared by the plant
+    (:class:`quarter_car_sim.actuator.SemiActiveDamper`, which adds the fail-safe, the resume
+    ramp and its counters) and the offline closed loop of the semi-active design
+    (:mod:`suspension_control.design.semi_active`).
+
+    Parameters
+    ----------
+    damper : DamperMap
+        The map, its command kind and response time.
+    sample_time_s : float
+        The step over which a command is held [s].
+    level : float
+        The setting at the start (e.g. :meth:`DamperMap.passive_level`).
+
+    Attributes
+    ----------
+    level : float
+        The setting over the last step.
+    """
+
+    #: A commanded value counts as outside the map beyond this fraction of its range (rounding).
+    TOLERANCE = 1e-9
+
+    def __init__(self, damper: DamperMap, sample_time_s: float, level: float) -> None:
+        self.damper = damper
+        tau = damper.response_time_s
+        #: The part of the old level left after one step: exact for a command held over it.
+        self.lag = math.exp(-sample_time_s / tau) if tau > 0.0 else 0.0
+        self.level = level
+
+    def commanded_level(self, force_n: float, damping_n_s_m: float, damper_current_a: float,
+                        rate_m_s: float) -> tuple[float, bool] | None:
+        """The setting a command asks for at ``rate_m_s``, and whether it lay outside the map (clipped).
+
+        The map's own command field (``damping_n_s_m`` or ``damper_current_a``, as its ``command``
+        says) when it is not NaN; otherwise ``force_n`` projected on the map. None when the value
+        used is not finite.
+        """
+        damper = self.damper
+        by_current = damper.command == "current"
+        setting = damper_current_a if by_current else damping_n_s_m
+        if not math.isnan(setting):
+            if not math.isfinite(setting):
+                return None
+            if by_current:
+                raw = (setting - damper.current_min_a) / (damper.current_max_a - damper.current_min_a)
+                return damper.level_for_current(setting), not -self.TOLERANCE <= raw <= 1.0 + self.TOLERANCE
+            if damper.linear or rate_m_s == 0.0:
+                c_min, c_max = damper.c_min_n_s_m, damper.c_max_n_s_m
+                slack = self.TOLERANCE * max(c_max, 1.0)
+                return damper.level_for_damping(setting, rate_m_s), not c_min - slack <= setting <= c_max + slack
+            force_n = -setting * rate_m_s
+        elif not math.isfinite(force_n):
+            return None
+        soft, hard = damper.force_range_n(rate_m_s)
+        low, high = min(soft, hard), max(soft, hard)
+        slack = self.TOLERANCE * max(high - low, 1.0)
+        return damper.level_for_force(force_n, rate_m_s), not low - slack <= force_n <= high + slack
+
+    def advance(self, target_level: float, rate_m_s: float) -> float:
+        """One step toward ``target_level`` (the valve's response); the force over it at ``rate_m_s`` [N]."""
+        self.level = self.lag * self.level + (1.0 - self.lag) * target_level
+        return self.damper.force_n(self.level, rate_m_s)
 
 
 def load_damper_map(path: str | Path) -> DamperMap:

@@ -45,6 +45,6 @@ float64 travel_max_m
 uint32 flags
 uint32 FLAG_FAILSAFE_ACTIVE = 1        # no fresh command: passive fail-safe force applied
 uint32 FLAG_COMMAND_REJECTED = 2       # the last command was NaN/inf and was rejected
-uint32 FLAG_FORCE_SATURATED = 4        # the command exceeded the force bound
+uint32 FLAG_FORCE_SATURATED = 4        # the command exceeded the force bound (semi-active: or lay outside the damper map)
 uint32 FLAG_END_STOP = 8               # the suspension is on an end stop
 uint32 FLAG_LOCKSTEP_TIMEOUT = 16      # lockstep: the answer to the previous step timed out

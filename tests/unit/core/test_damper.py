@@ -89,3 +89,24 @@ def test_bad_maps_are_refused_naming_the_field(block, field, problem) -> None:
     with pytest.raises(ConfigError) as caught:
         DamperMap.from_mapping(block, "damper.yaml")
     assert caught.value.field.startswith(field) and problem in str(caught.value), str(caught.value)
+
+
+def test_a_map_whose_hard_curve_turns_softer_beyond_its_last_rate_is_refused() -> None:
+    block = {"force_velocity_map": {"rate_m_s": [-1, -0.1, 0, 0.1, 1], "soft_force_n": [500, 10, 0, -10, -500],
+                                    "hard_force_n": [600, 300, 0, -300, -600]}}
+    with pytest.raises(ConfigError, match="beyond the first rate"):
+        DamperMap.from_mapping(block, "damper.yaml")
+
+
+def test_the_passive_level_is_one_setting_for_plant_and_controller() -> None:
+    curves = load_damper_map(CURVES)
+    level = curves.passive_level(1500.0)
+    assert 0.0 < level < 1.0
+    # The least-squares fit of u(level, v) to -c v over the map's rates: a level off it fits worse.
+    rates = np.linspace(-1.0, 1.0, 401)
+
+    def misfit(candidate: float) -> float:
+        return float(np.sum([(curves.force_n(candidate, v) + 1500.0 * v) ** 2 for v in rates]))
+
+    assert misfit(level) < misfit(level + 0.02) and misfit(level) < misfit(level - 0.02)
+    assert load_damper_map(LINEAR).passive_level(1500.0) == pytest.approx((1500.0 - 300.0) / 3700.0)

@@ -137,3 +137,8 @@ def test_the_actuator_lag_refuses_bad_values() -> None:
         with pytest.raises(ValueError, match="actuator\\."):
             ActuatorLag(**kwargs)
     assert isinstance(ActuatorLag(5.0).state_space(), StateSpace)
+
+
+def test_a_damping_ratio_for_a_first_order_lag_is_refused_as_the_plant_refuses_it(tmp_path) -> None:
+    with pytest.raises(ConfigError, match="design.actuator.damping_ratio.*second-order"):
+        load_design(_design_with(tmp_path, {"bandwidth_hz": 20.0, "order": 1, "damping_ratio": 0.7}))

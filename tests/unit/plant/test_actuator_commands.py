@@ -41,10 +41,6 @@ def test_without_a_damper_command_the_force_is_a_plain_float():
         decoded = decode_command(rclpy_serialization.serialize_message(message))
         assert type(decoded.force_n) is float and decoded.force_n == -250.0
         assert decode_command(message) is message   # a message without one is taken as it is
-    message = command(damping_n_s_m=math.nan, damper_current_a=math.nan)
-    decoded = decode_command(rclpy_serialization.serialize_message(message))
-    assert type(decoded.force_n) is float and decoded.force_n == -250.0
-    assert decode_command(message) is message   # a message without one is taken as it is
     current = decode_command(rclpy_serialization.serialize_message(command(
         damper_command=ForceCommand.DAMPER_COMMAND_CURRENT, damping_n_s_m=math.nan, damper_current_a=1.2)))
     assert current.force_n.damper_current_a == 1.2 and math.isnan(current.force_n.damping_n_s_m)

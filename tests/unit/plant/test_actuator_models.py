@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from quarter_car_sim.actuator import (Actuator, ActuatorFile, ActuatorLimits, ForceRequest, SemiActiveDamper,
-                                      load_actuator_file, make_actuator, passive_level)
+                                      load_actuator_file, make_actuator)
 from quarter_car_sim.pacing import Corner
 from quarter_car_sim.plant import make_backend
 from quarter_car_sim.scenario import load_scenario
@@ -152,7 +152,7 @@ def test_a_force_request_is_projected_on_the_map_at_the_present_rate():
 
 def test_the_current_command_sets_the_curve_map():
     sad = SemiActiveDamper(CURVES, DT, 1500.0, resume_ramp_time_s=0.0)
-    sad._lag = 0.0   # at once, to read the map
+    sad._valve.lag = 0.0   # at once, to read the map
     out = sad.apply(ForceRequest(0.0, 1e9, 0.95), 0.1)   # a damping field is not this map's command
     assert out.damper_level == pytest.approx(0.5) and out.applied_force_n == pytest.approx(-250.0)
     assert out.power_w == pytest.approx(0.95 ** 2 * 4.0)
@@ -168,7 +168,7 @@ def test_a_non_finite_command_gives_the_failsafe_level(command):
 
 
 def test_the_failsafe_level_fits_the_passive_damper_by_least_squares():
-    level = passive_level(CURVES, 1500.0)
+    level = CURVES.passive_level(1500.0)
     rates = np.linspace(-1.0, 1.0, 401)
 
     def misfit(lv: float) -> float:
@@ -176,7 +176,7 @@ def test_the_failsafe_level_fits_the_passive_damper_by_least_squares():
     grid = np.linspace(0.0, 1.0, 201)
     best = grid[int(np.argmin([misfit(lv) for lv in grid]))]
     assert abs(level - best) <= 0.005 and 0.0 < level < 1.0
-    assert passive_level(LINEAR, 100.0) == 0.0 and passive_level(LINEAR, 9000.0) == 1.0
+    assert LINEAR.passive_level(100.0) == 0.0 and LINEAR.passive_level(9000.0) == 1.0
 
 
 def test_the_level_returning_after_a_failsafe_is_rate_limited():
@@ -318,5 +318,5 @@ def test_the_full_vehicle_takes_a_semi_active_damper_at_every_corner():
             soft, hard = LINEAR.force_range_n(v)
             assert corner.applied_force_n * v <= 0.0 and min(soft, hard) - 1e-9 <= corner.applied_force_n
             assert corner.applied_force_n <= max(soft, hard) + 1e-9
-    assert [d.failsafe_level for d in dampers] == [passive_level(LINEAR, c.damping_n_s_m) for c in vehicle.corners]
+    assert [d.failsafe_level for d in dampers] == [LINEAR.passive_level(c.damping_n_s_m) for c in vehicle.corners]
     assert all(d.saturated_steps > 0 and d.failsafe_steps > 0 for d in dampers)

@@ -223,3 +223,15 @@ def test_semi_lpv_schedules_on_the_damper_shortfall_of_its_last_request() -> Non
         assert 0.0 <= strategy.level <= 1.0 and force * rate <= 1e-9
         assert scheduler.shortfall_n == pytest.approx(scheduler.shortfall(strategy.requested_force_n, rate))
         strategy.commit(force)
+
+
+def test_in_failsafe_the_controller_commands_the_plants_own_failsafe_level_on_a_curve_map() -> None:
+    from quarter_car_sim.actuator import SemiActiveDamper
+
+    strategy = SemiAddStrategy(CURVES)
+    plant_level = SemiActiveDamper(CURVES, 1e-3, 1500.0).failsafe_level
+    assert plant_level == CURVES.passive_level(1500.0)
+    for rate in (-0.8, -0.05, 0.05, 0.3, 1.2):   # one setting whatever the rate, as the plant's
+        force, damping, current = semi_active_command(strategy, -1500.0 * rate, rate, True, 1500.0)
+        assert math.isnan(damping) and CURVES.level_for_current(current) == pytest.approx(plant_level)
+        assert force == pytest.approx(CURVES.force_n(plant_level, rate))

@@ -325,6 +325,8 @@ def _load_actuator(data: Any, source: str) -> ActuatorLag | None:
     values = {"bandwidth_hz": fields.number("bandwidth_hz"), "order": fields.integer("order", 1),
               "damping_ratio": fields.number("damping_ratio", 0.7)}
     fields.finish()
+    if "damping_ratio" in data and values["order"] != 2:  # as the plant's actuator file says it
+        raise ConfigError(source, "design.actuator.damping_ratio", "is for a second-order lag (order: 2)")
     problem = actuator_problem(**values)
     if problem is not None:
         raise ConfigError(source, f"design.actuator.{problem[0]}", problem[1])

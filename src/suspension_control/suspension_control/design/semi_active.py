@@ -50,7 +50,7 @@ from suspension_control.runtime.configuration import build_controller
 from suspension_control.runtime.strategies import SEMI_ACTIVE_BLOCK, semi_active_command
 from suspension_control.runtime.supervisor import ControllerRuntime, RuntimeSettings
 from suspension_core.cli import print_error, write_text_atomically
-from suspension_core.damper import DamperMap
+from suspension_core.damper import DamperMap, DamperValve
 from suspension_core.discretize import discretize
 from suspension_core.errors import ConfigError
 from suspension_core.linear_models import OUTPUT_NAMES, quarter_car
@@ -149,13 +149,13 @@ def simulate(vehicle: VehicleParameters, strategy: Any, settings: RuntimeSetting
     c_rows, d_rows = car.C.tolist(), car.D.tolist()
     runtime = ControllerRuntime(strategy, settings)
     failsafe_c = settings.failsafe_damping_n_s_m
-    # The level's first-order response over one step (exact for a command held over it).
-    response = 1.0 if damper is None or damper.response_time_s == 0.0 else 1.0 - math.exp(-dt / damper.response_time_s)
+    # The plant's valve: the command read as a level, its first-order response, the force at the step's rate.
+    valve = DamperValve(damper, dt, damper.passive_level(failsafe_c)) if damper is not None else None
     count = len(road_m)
     record = np.empty((count, 8))
     x0 = x1 = x2 = x3 = 0.0
     applied = 0.0
-    level = damper.level_for_damping(failsafe_c, 0.0) if damper is not None else math.nan
+    level = valve.level if valve is not None else math.nan
     failsafe_updates = 0
     acc_row, acc_d = c_rows[2], d_rows[2]
     for k, zr in enumerate(road_m.tolist()):
@@ -167,13 +167,11 @@ def simulate(vehicle: VehicleParameters, strategy: Any, settings: RuntimeSetting
         previous = applied
         force = runtime.step(deflection, rate, accel)
         expected, damping, current = semi_active_command(runtime.strategy, force, rate, runtime.failsafe, failsafe_c)
-        if damper is None or (damping != damping and current != current):
+        if valve is None or (damping != damping and current != current):
             applied = expected  # the ideal actuator
         else:
-            commanded = damper.level_for_current(current) if damping != damping \
-                else damper.level_for_damping(damping, rate)
-            level += response * (commanded - level)
-            applied = damper.force_n(level, rate)
+            applied = valve.advance(valve.commanded_level(expected, damping, current, rate)[0], rate)
+            level = valve.level
         # The output: the chassis acceleration under the force of this step (the continuous car's at t_k+).
         record[k, 2] = accel + acc_d[1] * (applied - previous)
         record[k, 5:] = (applied, expected, level)

@@ -519,8 +519,9 @@ def semi_active_command(strategy: object, force_n: float, deflection_rate_m_s: f
 
     - the strategy's own level when ``force_n`` is its expected force (no fail-safe, no
       transfer, no bound);
-    - in fail-safe, the level giving the passive damping ``failsafe_damping_n_s_m`` (clipped
-      to the map; the plant's own fail-safe);
+    - in fail-safe, the setting nearest the passive damping ``failsafe_damping_n_s_m``
+      (:meth:`~suspension_core.damper.DamperMap.passive_level`: one level whatever the rate,
+      the plant's own fail-safe);
     - otherwise (a transfer's blend, the force bound) ``force_n`` projected on the map.
 
     The force returned is then ``u(level, z_def')`` of the map, the command's damping
@@ -534,8 +535,8 @@ def semi_active_command(strategy: object, force_n: float, deflection_rate_m_s: f
     if damper is None:
         return force_n, math.nan, math.nan
     rate = deflection_rate_m_s if math.isfinite(deflection_rate_m_s) else 0.0
-    if failsafe:
-        level = damper.level_for_damping(failsafe_damping_n_s_m, rate)
+    if failsafe:  # the plant's own fail-safe setting: one level, whatever the rate
+        level = damper.passive_level(failsafe_damping_n_s_m)
     elif force_n == strategy.force_n:
         level = strategy.level
     else:
