@@ -29,6 +29,7 @@ from suspension_core.damper import DamperMap, load_damper_map
 
 from .actuator import (DISSIPATIVE_TOLERANCE_W, MAP_TOLERANCE_N, ActuatorKpis, DamperCheck, check_damper,
                        compute_actuator_kpis)
+from .document import Block, Bullets, Figures, Heading, Paragraph, Table, markdown
 from .integrity import RunIntegrity, check_integrity, check_streams, run_mode
 from .kpis import ChassisKpis, RunKpis, Window, compute_chassis_kpis, compute_kpis
 from .run_data import FullVehicleRun, RunData, is_full_vehicle_bag, load_full_vehicle_run, load_run
@@ -81,14 +82,16 @@ ACTUATOR_COLUMNS = (
 )
 
 
+def kpi_table(kpis: Sequence[RunKpis | ChassisKpis | ActuatorKpis], columns: Sequence[tuple] = COLUMNS, *,
+              table_id: str = "kpis") -> Table:
+    """One row per run, one column per KPI (the cells of the Markdown and HTML tables)."""
+    rows = [[k.label, *(_cell(getattr(k, f), s, fmt) for f, _, s, fmt in columns)] for k in kpis]
+    return Table(table_id, ("run", *(c[1] for c in columns)), rows, "l" + "r" * len(columns))
+
+
 def kpi_table_markdown(kpis: Sequence[RunKpis | ChassisKpis | ActuatorKpis], columns: Sequence[tuple] = COLUMNS) -> str:
     """One row per run, one column per KPI (Markdown); ``columns`` :data:`CHASSIS_COLUMNS` for the chassis."""
-    # A "|" inside a cell would end it: escape the |x| of the headers.
-    header = "| run | " + " | ".join(c[1].replace("|", "\\|") for c in columns) + " |"
-    rule = "|---|" + "---:|" * len(columns)
-    rows = ["| " + k.label + " | " + " | ".join(_cell(getattr(k, f), s, fmt) for f, _, s, fmt in columns) + " |"
-            for k in kpis]
-    return "\n".join([header, rule, *rows]) + "\n"
+    return kpi_table(kpis, columns).markdown()
 
 
 def kpi_table_csv(kpis: Sequence[RunKpis | ChassisKpis | ActuatorKpis], *, corners: Sequence[str] | None = None) -> str:
@@ -140,6 +143,13 @@ def _integrity_rows(checks: Sequence[RunIntegrity]) -> tuple[list[str], list[lis
     return header, rows
 
 
+def integrity_blocks(checks: Sequence[RunIntegrity]) -> list[Block]:
+    """The integrity table (one row per run), then the verdict of each run."""
+    header, rows = _integrity_rows(checks)
+    return [Table("integrity", tuple(header), rows, "l" + "r" * len(INTEGRITY_COLUMNS) + "l"),
+            Bullets([f"{c.label} ({c.path.name}): {c.verdict}" for c in checks])]
+
+
 def integrity_table_text(checks: Sequence[RunIntegrity]) -> str:
     """A fixed-width integrity table for a terminal, then one line per incomplete run."""
     header, rows = _integrity_rows(checks)
@@ -152,11 +162,7 @@ def integrity_table_text(checks: Sequence[RunIntegrity]) -> str:
 
 def integrity_table_markdown(checks: Sequence[RunIntegrity]) -> str:
     """One row per run (Markdown), then the verdict of each run."""
-    header, rows = _integrity_rows(checks)
-    lines = ["| " + " | ".join(header) + " |", "|---|" + "---:|" * len(INTEGRITY_COLUMNS) + "---|"]
-    lines += ["| " + " | ".join(r) + " |" for r in rows]
-    lines += [""] + [f"- {c.label} ({c.path.name}): {c.verdict}" for c in checks]
-    return "\n".join(lines) + "\n"
+    return markdown(integrity_blocks(checks))
 
 
 def integrity_table_csv(checks: Sequence[RunIntegrity]) -> str:
@@ -192,10 +198,15 @@ def actuator_table_csv(kpis: Sequence[ActuatorKpis], checks: Sequence[DamperChec
     return out.getvalue()
 
 
+def damper_check_bullets(checks: Sequence[DamperCheck]) -> Bullets:
+    """One item per semi-active run: the check's verdict."""
+    return Bullets([f"{c.label}: {c.verdict}" for c in checks if c.semi_active],
+                   empty="No semi-active run (no damper level recorded).")
+
+
 def damper_check_markdown(checks: Sequence[DamperCheck]) -> str:
     """One line per semi-active run: the check's verdict."""
-    lines = [f"- {c.label}: {c.verdict}" for c in checks if c.semi_active]
-    return "\n".join(lines) + "\n" if lines else "No semi-active run (no damper level recorded).\n"
+    return damper_check_bullets(checks).markdown()
 
 
 def damper_check_text(checks: Sequence[DamperCheck]) -> str:
@@ -305,63 +316,75 @@ def analyze_bags(paths: Sequence[str | Path], output_dir: str | Path, labels: Se
                ("integrity.csv", integrity_table_csv(result.integrity))]
     if has_actuator_records(result.actuator_kpis):
         outputs.append(("actuator.csv", actuator_table_csv(result.actuator_kpis, result.damper_checks)))
-    for name, text in (*outputs, ("report.md", _report_markdown(result))):
+    for name, text in (*outputs, ("report.md", markdown(_report_blocks(result)))):
         write_text_atomically(output / name, text)
         result.files.append(output / name)
     return result
 
 
-def _report_markdown(result: AnalysisResult) -> str:
-    lines = ["# Run comparison", ""]
-    lines.append("| run | file | strategy | controller file | backend | samples | duration [s] | step at [s] |")
-    lines.append("|---|---|---|---|---|---:|---:|---:|")
-    for run, k in zip(result.runs, result.kpis):
-        lines.append(f"| {run.label} | {run.path.name} | {run.strategy or '-'} | {run.controller_file or '-'} | "
-                     f"{run.backend or '-'} | {k.samples} | {k.duration_s:.3f} | {_cell(k.step_time_s, 1, '{:.3f}')} |")
-    lines += ["", "## Run integrity", ""]
-    if result.incomplete:
-        lines += [f"**{len(result.incomplete)} of {len(result.integrity)} runs incomplete: their KPIs are not "
-                  "those of the whole run.**", ""]
-    lines += [integrity_table_markdown(result.integrity),
-              "Counts: docs/recording-analysis.md (Run integrity); every field in integrity.csv.", ""]
-    lines += ["## KPIs", ""]
-    if result.window_s is not None and result.window_s != (None, None):
-        lines += [f"Over the window {format_window(result.window_s)} of each run (a_w: Wk-weighted over the "
-                  "whole run, RMS over the window).", ""]
-    lines += [kpi_table_markdown(result.kpis),
-              "Definitions: docs/recording-analysis.md. Mean actuator power (signed, W): " +
-              ", ".join(f"{k.label} {k.mean_actuator_power_w:.2f}" for k in result.kpis) +
-              " (positive: the actuator puts energy into the car).", ""]
-    lines += _actuator_section(result.actuator_kpis, result.damper_checks, result.window_s)
+def _has_window(window_s: Window | None) -> bool:
+    return window_s is not None and window_s != (None, None)
+
+
+def _problem_blocks(runs: Sequence[RunData | FullVehicleRun], errors: Sequence[str]) -> list[Block]:
+    notes = [f"{run.label}: {w}" for run in runs for w in run.warnings]
+    if not notes and not errors:
+        return []
+    return [Heading(2, "Problems"), Bullets(notes + [f"not analysed: {e}" for e in errors])]
+
+
+def _integrity_section(integrity: Sequence[RunIntegrity], incomplete: int, what: str) -> list[Block]:
+    blocks: list[Block] = [Heading(2, "Run integrity")]
+    if incomplete:
+        blocks.append(Paragraph(f"{incomplete} of {len(integrity)} {what} incomplete: their KPIs are not those of "
+                                "the whole run.", strong=True))
+    return blocks + [*integrity_blocks(integrity),
+                     Paragraph("Counts: docs/recording-analysis.md (Run integrity); every field in integrity.csv.")]
+
+
+def _report_blocks(result: AnalysisResult) -> list[Block]:
+    """The blocks of a quarter-car report (report.md and report.html)."""
+    runs = [[run.label, run.path.name, run.strategy or "-", run.controller_file or "-", run.backend or "-",
+             str(k.samples), f"{k.duration_s:.3f}", _cell(k.step_time_s, 1, "{:.3f}")]
+            for run, k in zip(result.runs, result.kpis)]
+    blocks: list[Block] = [
+        Heading(1, "Run comparison"),
+        Table("runs", ("run", "file", "strategy", "controller file", "backend", "samples", "duration [s]",
+                       "step at [s]"), runs, "lllllrrr"),
+        *_integrity_section(result.integrity, len(result.incomplete), "runs"),
+        Heading(2, "KPIs")]
+    if _has_window(result.window_s):
+        blocks.append(Paragraph(f"Over the window {format_window(result.window_s)} of each run (a_w: Wk-weighted "
+                                "over the whole run, RMS over the window)."))
+    blocks += [kpi_table(result.kpis),
+               Paragraph("Definitions: docs/recording-analysis.md. Mean actuator power (signed, W): " +
+                         ", ".join(f"{k.label} {k.mean_actuator_power_w:.2f}" for k in result.kpis) +
+                         " (positive: the actuator puts energy into the car).")]
+    blocks += _actuator_section(result.actuator_kpis, result.damper_checks, result.window_s)
     pngs = [p for p in result.files if p.suffix == ".png"]
     if pngs:
-        lines += ["## Figures", ""] + [f"![{p.stem}]({p.name})" for p in pngs] + [""]
-    notes = [(run.label, w) for run in result.runs for w in run.warnings]
-    if notes or result.errors:
-        lines += ["## Problems", ""]
-        lines += [f"- {label}: {w}" for label, w in notes]
-        lines += [f"- not analysed: {e}" for e in result.errors]
-        lines.append("")
-    return "\n".join(lines)
+        blocks += [Heading(2, "Figures"), Figures([(p.stem, p.name) for p in pngs])]
+    return blocks + _problem_blocks(result.runs, result.errors)
 
 
 def _actuator_section(kpis: Sequence[ActuatorKpis], checks: Sequence[DamperCheck],
-                      window_s: Window | None) -> list[str]:
+                      window_s: Window | None) -> list[Block]:
     """The report's actuator section (none when no run's actuator recorded anything)."""
     if not has_actuator_records(kpis):
         return []
     speeds = sorted({k.speed_m_s for k in kpis if math.isfinite(k.speed_m_s)})
     distance = (f"energy per km of the distance driven at {', '.join(f'{v:g}' for v in speeds)} m/s" if speeds else
                 "no energy per km (no speed given: analyze --speed)")
-    where = f" over the window {format_window(window_s)}" if window_s is not None and window_s != (None, None) else ""
-    return ["## Actuator and semi-active damper", "",
-            f"Power drawn (actuator_power_w) and energy{where}; {distance}. n/a: the ideal actuator (its power is "
-            "not modelled), or no damper level (an active actuator).", "",
-            kpi_table_markdown(kpis, ACTUATOR_COLUMNS),
-            "Semi-active runs: every force applied over a step against the deflection rate that started it "
-            f"(dissipative: u v <= {DISSIPATIVE_TOLERANCE_W:g} W; inside the damper's map within "
-            f"{MAP_TOLERANCE_N:g} N). Definitions: docs/recording-analysis.md (Actuator and semi-active damper); "
-            "every field in actuator.csv.", "", damper_check_markdown(checks)]
+    where = f" over the window {format_window(window_s)}" if _has_window(window_s) else ""
+    return [Heading(2, "Actuator and semi-active damper"),
+            Paragraph(f"Power drawn (actuator_power_w) and energy{where}; {distance}. n/a: the ideal actuator (its "
+                      "power is not modelled), or no damper level (an active actuator)."),
+            kpi_table(kpis, ACTUATOR_COLUMNS, table_id="actuator"),
+            Paragraph("Semi-active runs: every force applied over a step against the deflection rate that started "
+                      f"it (dissipative: u v <= {DISSIPATIVE_TOLERANCE_W:g} W; inside the damper's map within "
+                      f"{MAP_TOLERANCE_N:g} N). Definitions: docs/recording-analysis.md (Actuator and semi-active "
+                      "damper); every field in actuator.csv."),
+            damper_check_bullets(checks)]
 
 
 @dataclass
@@ -474,13 +497,12 @@ def analyze_full_vehicle_bags(paths: Sequence[str | Path], output_dir: str | Pat
         events = {name: kpis[0].step_time_s for name, kpis in result.corner_kpis.items()}
         result.files += full_vehicle_figures(result.runs, output, event_times_s=events, corners=corner_figures)
     corner_rows = [(name, k) for name, kpis in result.corner_kpis.items() for k in kpis]
-    corner_tables = "".join(f"### {name}\n\n{kpi_table_markdown(kpis)}\n" for name, kpis in result.corner_kpis.items())
     outputs = [("chassis_kpis.csv", kpi_table_csv(result.chassis_kpis)),
                ("corner_kpis.csv", kpi_table_csv([k for _, k in corner_rows], corners=[n for n, _ in corner_rows])),
                ("integrity.csv", integrity_table_csv(result.integrity))]
     if has_actuator_records(result.actuator_kpis):
         outputs.append(("actuator.csv", actuator_table_csv(result.actuator_kpis, result.damper_checks)))
-    for name, text in (*outputs, ("report.md", _full_vehicle_report_markdown(result, corner_tables))):
+    for name, text in (*outputs, ("report.md", markdown(_full_vehicle_report_blocks(result)))):
         write_text_atomically(output / name, text)
         result.files.append(output / name)
     return result
@@ -494,41 +516,36 @@ def full_vehicle_tables_text(result: FullVehicleAnalysisResult) -> str:
     return "\n".join(parts)
 
 
-def _full_vehicle_report_markdown(result: FullVehicleAnalysisResult, corner_tables: str) -> str:
-    lines = ["# Full-vehicle run comparison", ""]
-    lines.append("| run | file | strategy | corner controllers | backend | samples | duration [s] |")
-    lines.append("|---|---|---|---|---|---:|---:|")
+def _full_vehicle_report_blocks(result: FullVehicleAnalysisResult) -> list[Block]:
+    """The blocks of a full-vehicle report (report.md and report.html)."""
+    runs = []
     for run, k in zip(result.runs, result.chassis_kpis):
         controllers = ", ".join(dict.fromkeys(c.controller_file for c in run.corners.values() if c.controller_file))
-        lines.append(f"| {run.label} | {run.path.name} | {run.strategy or '-'} | {controllers or '-'} | "
-                     f"{run.backend or '-'} | {k.samples} | {k.duration_s:.3f} |")
-    lines += ["", "## Run integrity", ""]
-    if result.incomplete:
-        lines += [f"**{len(result.incomplete)} of {len(result.integrity)} streams incomplete: their KPIs are not "
-                  "those of the whole run.**", ""]
-    lines += [integrity_table_markdown(result.integrity),
-              "Counts: docs/recording-analysis.md (Run integrity); every field in integrity.csv.", ""]
-    window = ""
-    if result.window_s is not None and result.window_s != (None, None):
-        window = (f"Over the window {format_window(result.window_s)} of each run (weighted accelerations: "
-                  "weighted over the whole run, RMS over the window).\n\n")
-    lines += ["## Chassis KPIs", "", window + kpi_table_markdown(result.chassis_kpis, CHASSIS_COLUMNS),
-              "a_w,z: the seat's vertical acceleration weighted by ISO 2631-1 Wk; a_w,rx and a_w,ry: the roll and "
-              "pitch accelerations weighted by We; a_v = sqrt(a_w,z^2 + (0.63 a_w,rx)^2 + (0.40 a_w,ry)^2), the "
-              "vibration total value over these three seat axes (ISO 2631-1 Table 1 factors for comfort). "
-              "Definitions: docs/recording-analysis.md (Full-vehicle runs); every field in chassis_kpis.csv.", ""]
-    lines += ["## Corner KPIs", "", window + corner_tables.rstrip("\n"), "",
-              "Each corner as a quarter car (definitions: docs/recording-analysis.md); every field in "
-              "corner_kpis.csv.", ""]
-    lines += _actuator_section(result.actuator_kpis, result.damper_checks, result.window_s)
-    pngs = [p for p in result.files if p.suffix == ".png"]
+        runs.append([run.label, run.path.name, run.strategy or "-", controllers or "-", run.backend or "-",
+                     str(k.samples), f"{k.duration_s:.3f}"])
+    blocks: list[Block] = [
+        Heading(1, "Full-vehicle run comparison"),
+        Table("runs", ("run", "file", "strategy", "corner controllers", "backend", "samples", "duration [s]"), runs,
+              "lllllrr"),
+        *_integrity_section(result.integrity, len(result.incomplete), "streams")]
+    window: list[Block] = []
+    if _has_window(result.window_s):
+        window = [Paragraph(f"Over the window {format_window(result.window_s)} of each run (weighted accelerations: "
+                            "weighted over the whole run, RMS over the window).")]
+    blocks += [Heading(2, "Chassis KPIs"), *window,
+               kpi_table(result.chassis_kpis, CHASSIS_COLUMNS, table_id="chassis-kpis"),
+               Paragraph("a_w,z: the seat's vertical acceleration weighted by ISO 2631-1 Wk; a_w,rx and a_w,ry: the "
+                         "roll and pitch accelerations weighted by We; a_v = sqrt(a_w,z^2 + (0.63 a_w,rx)^2 + "
+                         "(0.40 a_w,ry)^2), the vibration total value over these three seat axes (ISO 2631-1 Table 1 "
+                         "factors for comfort). Definitions: docs/recording-analysis.md (Full-vehicle runs); every "
+                         "field in chassis_kpis.csv.")]
+    blocks += [Heading(2, "Corner KPIs"), *window]
+    for name, kpis in result.corner_kpis.items():
+        blocks += [Heading(3, name), kpi_table(kpis, table_id=f"corner-kpis-{name}")]
+    blocks.append(Paragraph("Each corner as a quarter car (definitions: docs/recording-analysis.md); every field in "
+                            "corner_kpis.csv."))
+    blocks += _actuator_section(result.actuator_kpis, result.damper_checks, result.window_s)
+    pngs = [p.relative_to(result.output_dir) for p in result.files if p.suffix == ".png"]
     if pngs:
-        lines += ["## Figures", ""] + [f"![{p.relative_to(result.output_dir).with_suffix('')}]"
-                                       f"({p.relative_to(result.output_dir).as_posix()})" for p in pngs] + [""]
-    notes = [(run.label, w) for run in result.runs for w in run.warnings]
-    if notes or result.errors:
-        lines += ["## Problems", ""]
-        lines += [f"- {label}: {w}" for label, w in notes]
-        lines += [f"- not analysed: {e}" for e in result.errors]
-        lines.append("")
-    return "\n".join(lines)
+        blocks += [Heading(2, "Figures"), Figures([(str(p.with_suffix("")), p.as_posix()) for p in pngs])]
+    return blocks + _problem_blocks(result.runs, result.errors)
