@@ -30,6 +30,7 @@ setup(
             "bag = suspension_control.cli.bag:main",
             "compose = suspension_control.cli.compose:main",
             "sweep = suspension_control.cli.sweep:main",
+            "foxglove_bridge = suspension_control.nodes.foxglove_bridge:main",
         ],
         # Node classes a composed graph can hold (suspension_ros.composition).
         "suspension_components": [
