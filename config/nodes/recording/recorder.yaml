@@ -17,3 +17,7 @@ recorder:
     # RecorderProgress (messages written per topic) for a lockstep plant's flow control; "" = none.
     progress_topic: /suspension/recorder_progress
     progress_every_messages: 100    # publish each time the messages written cross a multiple of this (and every 0.1 s)
+    # Log time of each message: "stamp" = its header stamp in simulation time (a message without one: the
+    # simulation time reached), so a lockstep run's bag replays at rate 1 in real time; "receive" = the
+    # receive time on the node clock, as rosbag2 (wall clock; /clock with use_sim_time).
+    log_time: stamp

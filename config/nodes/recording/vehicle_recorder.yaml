@@ -33,3 +33,4 @@ recorder:
     executor: events
     progress_topic: /suspension/recorder_progress
     progress_every_messages: 100
+    log_time: stamp

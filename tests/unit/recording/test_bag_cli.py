@@ -40,26 +40,28 @@ def test_info_of_a_complete_bag(capsys, small_bag) -> None:
     path, written = small_bag
     code, out, err = run(capsys, "info", str(path))
     assert code == 0 and not err
-    assert "summary:     complete" in out
-    assert re.search(r"^messages:    1005$", out, re.M)
+    assert "Summary:           complete" in out
+    assert re.search(r"^Messages:          1005$", out, re.M)
     first, last = written[0][2], written[-1][2]
-    assert f"duration:    {(last - first) / 1e9:.9f} s" in out
-    assert f"({first} ns)" in out and f"({last} ns)" in out and "2027-01-15T08:00:00.000000000Z" in out
-    assert re.search(r"^compression: zstd \(1 chunks\)$", out, re.M)
+    span = last - first
+    assert f"Duration:          {span // 10**9}.{span % 10**9:09d}s" in out
+    assert f"({first // 10**9}.{first % 10**9:09d})" in out and f"({last // 10**9}.{last % 10**9:09d})" in out
+    assert re.search(r"^Compression:       zstd \(1 chunks\)$", out, re.M)
     for (name, type_name), count in ((MEASUREMENT, 500), (COMMAND, 500), (STATUS, 5)):
-        assert re.search(rf"^  {re.escape(name)}\s+{re.escape(type_name)}\s+{count}$", out, re.M), out
+        assert re.search(rf"Topic: {re.escape(name)} \| Type: {re.escape(type_name)} \| Count: {count} \| "
+                         r"Serialization Format: cdr$", out, re.M), out
 
 
 def test_info_of_a_cut_bag_says_the_summary_is_missing(capsys, cut_bag) -> None:
     _, cut = cut_bag
     code, out, err = run(capsys, "info", str(cut))
     assert code == 1 and not err
-    assert "summary:     missing" in out and "bag recover" in out
-    assert "problem:     no footer" in out and "incomplete chunk" in out
+    assert "Summary:           missing" in out and "bag recover" in out
+    assert "Problem:           no footer" in out and "incomplete chunk" in out
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", BagDamagedWarning)
-        assert re.search(rf"^messages:    {len(read_bag(cut).messages)}$", out, re.M)
-    assert re.search(r"^compression: zstd \(7 chunks\)$", out, re.M)
+        assert re.search(rf"^Messages:          {len(read_bag(cut).messages)}$", out, re.M)
+    assert re.search(r"^Compression:       zstd \(7 chunks\)$", out, re.M)
 
 
 @pytest.mark.parametrize("content, problem", [(None, "No such file or directory"), (b"", "file is empty"),
@@ -145,6 +147,6 @@ def test_bag_is_a_command(small_bag) -> None:
     path, _ = small_bag
     proc = subprocess.run(["ros2", "run", "suspension_control", "bag", "info", str(path)],
                           capture_output=True, text=True, timeout=120, env=dict(os.environ))
-    assert proc.returncode == 0 and "summary:     complete" in proc.stdout, proc.stderr
+    assert proc.returncode == 0 and "Summary:           complete" in proc.stdout, proc.stderr
     proc = subprocess.run(["ros2", "run", "suspension_control", "bag"], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2 and "info,recover" in proc.stderr

@@ -1,7 +1,10 @@
 """``ros2 run suspension_control bag info|recover``: look into an MCAP bag, rewrite a damaged one.
 
-- ``bag info FILE`` prints the topics (type, messages), duration, time range, chunk
-  compression and whether the file's summary is complete (what rosbags and rosbag2 need).
+- ``bag info FILE`` prints what ``ros2 bag info`` prints, in its layout (files, bag size,
+  storage id, duration, start and end, messages, and per topic its type, message count and
+  serialization format), each topic's offered QoS, then the chunk compression and whether
+  the file's summary is complete (what rosbags and rosbag2 need). A topic whose schema is
+  unknown here (a type not installed, or no schema) is listed like any other.
   Exit 0 for a complete bag, 1 for a damaged one (what was lost is printed), 2 when the
   file is missing or not an MCAP bag.
 - ``bag recover IN OUT`` writes every readable message of IN into a complete bag OUT
@@ -18,21 +21,16 @@ import argparse
 import os
 import sys
 import warnings
-from datetime import datetime, timezone
+from datetime import datetime
 from typing import Sequence
 
 from suspension_control.recording import (Bag, BagDamagedWarning, BagReadError, BagWriteError, BagWriteFailed,
-                                          describe_write_error, read_bag, recover_bag)
+                                          QosProfile, describe_write_error, read_bag, recover_bag)
+from suspension_control.recording.qos import INFINITE_NS
 from suspension_core.cli import (EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, check_input_file, check_output_file,
                                  print_error)
 
 PROGRAM = "bag"
-
-
-def _utc(ns: int) -> str:
-    """``2027-01-15T08:30:00.123456789Z`` for a time in ns since the epoch."""
-    seconds, nanoseconds = divmod(int(ns), 1_000_000_000)
-    return datetime.fromtimestamp(seconds, tz=timezone.utc).strftime("%Y-%m-%dT%H:%M:%S") + f".{nanoseconds:09d}Z"
 
 
 def summary_state(bag: Bag) -> str:
@@ -45,30 +43,74 @@ def summary_state(bag: Bag) -> str:
             "readable; `bag recover` writes a consistent copy)")
 
 
+INDENT = 19  # rosbag2's: the longest field name ("Topic information:") and a space
+
+
+def format_size(size_bytes: int) -> str:
+    """``195.5 KiB``: a file size as ``ros2 bag info`` prints it (bytes without decimals)."""
+    size, unit = float(size_bytes), 0
+    units = ("B", "KiB", "MiB", "GiB", "TiB")
+    while size >= 1024 and unit < len(units) - 1:
+        size /= 1024
+        unit += 1
+    return f"{size:.{0 if unit == 0 else 1}f} {units[unit]}"
+
+
+def format_time_point(ns: int) -> str:
+    """``Jan  1 1970 00:00:02.000000000 (2.000000000)``: local date and time, then seconds, as rosbag2."""
+    seconds, nanoseconds = divmod(int(ns), 1_000_000_000)
+    local = datetime.fromtimestamp(seconds).strftime("%b %e %Y %H:%M:%S")
+    return f"{local}.{nanoseconds:09d} ({seconds}.{nanoseconds:09d})"
+
+
+def _duration(ns: int) -> str:
+    return "inf" if ns >= INFINITE_NS else f"{ns / 1e9:g} s"
+
+
+def format_qos(profile: QosProfile) -> str:
+    """One offered QoS profile on one line (policies as rosbag2 writes them)."""
+    history = profile.history + (f" (depth {profile.depth})" if profile.history == "keep_last" else "")
+    return (f"{profile.reliability}, {profile.durability}, history {history}, deadline {_duration(profile.deadline_ns)}, "
+            f"lifespan {_duration(profile.lifespan_ns)}, liveliness {profile.liveliness} "
+            f"(lease {_duration(profile.liveliness_lease_duration_ns)})")
+
+
 def format_info(bag: Bag, size_bytes: int) -> str:
-    """The report of ``bag info``."""
-    duration_s = max(0, bag.end_time_ns - bag.start_time_ns) / 1e9 if bag.message_count else 0.0
+    """The report of ``bag info``: ``ros2 bag info``'s fields and layout, each topic's offered QoS
+    under it, then the state of the file (summary, compression, problems)."""
+    metadata = bag.rosbag2_metadata() or {}
+    start_ns = bag.start_time_ns if bag.message_count else 0
+    duration_ns = max(0, bag.end_time_ns - bag.start_time_ns) if bag.message_count else 0
+    seconds, nanoseconds = divmod(duration_ns, 1_000_000_000)
+    pad = " " * INDENT
+    lines = [f"{'Files:':<{INDENT}}{bag.path.name}",
+             f"{'Bag size:':<{INDENT}}{format_size(size_bytes)}",
+             f"{'Storage id:':<{INDENT}}mcap",
+             f"{'ROS Distro:':<{INDENT}}{metadata.get('ros_distro') or 'unknown'}",
+             f"{'Duration:':<{INDENT}}{seconds}.{nanoseconds:09d}s",
+             f"{'Start:':<{INDENT}}{format_time_point(start_ns)}",
+             f"{'End:':<{INDENT}}{format_time_point(start_ns + duration_ns)}",
+             f"{'Messages:':<{INDENT}}{bag.message_count}"]
+    topics = sorted(bag.topics.items())
+    first = "Topic information: "
+    if not topics:
+        lines.append(first)
+    for index, (name, topic) in enumerate(topics):
+        lines.append(f"{first if index == 0 else pad}Topic: {name} | Type: {topic.type_name or '(no schema)'} | "
+                     f"Count: {topic.message_count} | Serialization Format: {topic.message_encoding}")
+        offered = [format_qos(q) for q in topic.offered_qos] or ["none recorded"]
+        lines += [f"{pad}  Offered QoS: {text}" for text in offered]
+    lines += [f"{'Service:':<{INDENT}}0", "Service information: ", ""]
     compression = ", ".join(f"{name} ({count} chunks)" for name, count in sorted(bag.chunk_compression.items()))
-    lines = [f"file:        {bag.path} ({size_bytes} bytes)",
-             f"summary:     {summary_state(bag)}",
-             f"messages:    {bag.message_count}",
-             f"duration:    {duration_s:.9f} s"]
-    if bag.message_count:
-        lines += [f"start:       {_utc(bag.start_time_ns)} ({bag.start_time_ns} ns)",
-                  f"end:         {_utc(bag.end_time_ns)} ({bag.end_time_ns} ns)"]
-    lines.append(f"compression: {compression or 'no chunks'}")
-    custom = (bag.rosbag2_metadata() or {}).get("custom_data") or {}
+    lines += [f"{'Summary:':<{INDENT}}{summary_state(bag)}",
+              f"{'Compression:':<{INDENT}}{compression or 'no chunks'}"]
+    custom = metadata.get("custom_data") or {}
     if custom.get("write_error"):
-        lines.append(f"closed early: the recorder stopped on a write error: {custom['write_error']}")
+        lines.append(f"{'Closed early:':<{INDENT}}the recorder stopped on a write error: {custom['write_error']}")
     if custom.get("recovered_from"):
-        lines.append(f"recovered:   from {custom['recovered_from']}")
-    lines.append(f"topics:      {len(bag.topics)}")
-    width = max((len(name) for name in bag.topics), default=0)
-    type_width = max((len(t.type_name) for t in bag.topics.values()), default=0)
-    for name, topic in sorted(bag.topics.items()):
-        lines.append(f"  {name:<{width}}  {topic.type_name or '(no schema)':<{type_width}}  {topic.message_count}")
+        lines.append(f"{'Recovered:':<{INDENT}}from {custom['recovered_from']}")
     for problem in bag.problems:
-        lines.append(f"problem:     {problem}")
+        lines.append(f"{'Problem:':<{INDENT}}{problem}")
     return "\n".join(lines)
 
 

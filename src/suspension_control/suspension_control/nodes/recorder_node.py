@@ -37,6 +37,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from suspension_control.recording import (BagSummary, BagWriteError, BagWriteFailed, BagWriter, QosProfile,
                                           UnknownMessageTypeError, lookup_definition, message_class)
+from suspension_control.recording.log_time import LOG_TIME_SOURCES, StampLogTime
 from suspension_control.recording.mcap_file import COMPRESSIONS
 from suspension_core.cli import EXIT_FAILURE, EXIT_OK, check_output_file, one_line, print_error
 from suspension_core.parameters import ParameterError, ParameterSpec, ParameterTable
@@ -75,6 +76,9 @@ PARAMETERS = ParameterTable(PROGRAM, (
                   "'' = do not publish progress", runtime=False),
     ParameterSpec("progress_every_messages", 100, "Publish progress each time the messages written cross a "
                   "multiple of this (and every 0.1 s)", 1, 1_000_000, runtime=False),
+    ParameterSpec("log_time", "stamp", "Log time of a message: its header stamp in simulation time, else the "
+                  "simulation time reached (stamp), or the receive time on the node clock, as rosbag2 (receive)",
+                  choices=LOG_TIME_SOURCES, runtime=False),
 ))
 
 
@@ -138,6 +142,9 @@ class RecorderNode(Node):
         self._qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                                depth=int(p["qos_depth"]), durability=DurabilityPolicy.VOLATILE)
         self._sim_time = bool(self.get_parameter("use_sim_time").value)
+        # log_time stamp: simulation time from the messages (recording/log_time.py says why not /clock)
+        self._stamp_time = StampLogTime() if p["log_time"] == "stamp" else None
+        self._header_first: dict[str, bool] = {}
         self._pending_types = {t: ty for t, ty in zip(topics, types)}
         self._raw_subscriptions: dict[str, Any] = {}
         self._registered: set[str] = set()
@@ -191,7 +198,7 @@ class RecorderNode(Node):
                 type_name = found[0]
             try:
                 cls = message_class(type_name)
-                lookup_definition(type_name)
+                self._header_first[topic] = lookup_definition(type_name).header_first
             except UnknownMessageTypeError as exc:
                 self.get_logger().error(f"not recording {topic}: {exc}")
                 del self._pending_types[topic]
@@ -205,12 +212,34 @@ class RecorderNode(Node):
         if self.failure is not None:  # stopped writing; the spin loop ends at its next turn
             self.write_errors += 1
             return
-        now_ns = self.get_clock().now().nanoseconds if self._sim_time else time.time_ns()
+        receive_ns = time.time_ns()
+        if self._stamp_time is None:  # as rosbag2: the node clock (/clock with use_sim_time)
+            log_ns = self.get_clock().now().nanoseconds if self._sim_time else receive_ns
+        else:
+            clock_ns = self.get_clock().now().nanoseconds if self._sim_time else 0
+            log_ns = self._stamp_time.log_time_ns(data, self._header_first[topic], receive_ns, clock_ns)
+            if log_ns is None:  # before any simulation time: written with the first one
+                self._stamp_time.hold((topic, type_name, data, receive_ns))
+                return
+            if self._stamp_time.held:
+                self._write_held(log_ns)
+        self._write(topic, type_name, data, log_ns)
+
+    def _write_held(self, log_ns: int | None) -> None:
+        """Write the messages held before the first simulation time at ``log_ns`` (None: their receive time)."""
+        assert self._stamp_time is not None
+        for topic, type_name, data, receive_ns in self._stamp_time.take_held():
+            if self.failure is not None:
+                self.write_errors += 1
+                continue
+            self._write(topic, type_name, data, receive_ns if log_ns is None else log_ns)
+
+    def _write(self, topic: str, type_name: str, data: bytes, log_ns: int) -> None:
         try:
             if topic not in self._registered:
                 self._bag.add_topic(topic, type_name, self._offered_qos(topic))
                 self._registered.add(topic)
-            self._bag.write(topic, data, now_ns)
+            self._bag.write(topic, data, log_ns)
         except BagWriteFailed as exc:  # the bag closed itself valid; this message is not in it
             self.write_errors += 1
             self._stop_after_failure(exc)
@@ -309,6 +338,8 @@ class RecorderNode(Node):
         for sub in self._raw_subscriptions.values():
             self.destroy_subscription(sub)
         self._raw_subscriptions.clear()
+        if self._stamp_time is not None and self._stamp_time.held and not self._bag.closed:
+            self._write_held(self._stamp_time.sim_time_ns)  # no simulation time came: at their receive time
         try:
             custom = {"recorder": "suspension_control recorder"}
             if self.write_errors:  # received, not written (analyze reports such a bag incomplete)

@@ -1,8 +1,10 @@
 """Replay node: republish the topics of an MCAP bag with their recorded timing.
 
 ``ros2 run suspension_control replay run.mcap --rate 1 --topics /suspension/measurement``
-publishes the recorded serialized messages as they were received (receive-time order and
-spacing, divided by ``--rate``), optionally with ``/clock``. Replaying only the
+publishes the recorded serialized messages at their log times (order and spacing divided by
+``--rate``), optionally with ``/clock``. A bag of a lockstep run recorded with the recorder's
+``log_time:=stamp`` (its default) is logged in simulation time, so at rate 1 it plays in
+real time, whatever the speed of the run. Replaying only the
 measurements drives a controller node open loop; record its commands with the recorder
 to compare a new controller configuration with the recorded run. Its parameters are the
 table :data:`PARAMETERS` (the command-line options set them too), all fixed at start.
@@ -63,11 +65,13 @@ class ReplaySummary:
     unacknowledged: list[str] = field(default_factory=list)  # topics a reliable subscriber did not get whole
     lateness_s: list[float] = field(default_factory=list)
     interrupted: bool = False
+    span_s: float = 0.0  # wall-clock time from the first message sent to the last
 
     def format(self) -> str:
         """A few lines for a terminal."""
         total = sum(self.published.values())
-        lines = [f"replay: published {total} messages" + (" (interrupted)" if self.interrupted else "")]
+        lines = [f"replay: published {total} messages in {self.span_s:.3f} s"
+                 + (" (interrupted)" if self.interrupted else "")]
         lines += [f"  {topic}: {count}" for topic, count in sorted(self.published.items())]
         if self.lateness_s:
             late = np.asarray(self.lateness_s) * 1e3
@@ -151,6 +155,7 @@ class ReplayNode(Node):
         start = time.monotonic()
         next_clock = 0.0 if self._clock_pub else float("inf")
         index = 0
+        first_sent = 0.0
         while index < len(self.schedule):
             if not self.context.ok():
                 summary.interrupted = True
@@ -169,6 +174,8 @@ class ReplayNode(Node):
             self._topic_publishers[item.message.topic].publish(item.message.data)
             summary.published[item.message.topic] += 1
             summary.lateness_s.append(now - item.offset_s)
+            first_sent = now if index == 0 else first_sent
+            summary.span_s = now - first_sent
             last_stamp_ns = max(last_stamp_ns, item.message.publish_time_ns)
             index += 1
         if not summary.interrupted:
