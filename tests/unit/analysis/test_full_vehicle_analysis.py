@@ -200,7 +200,7 @@ RMS force [N] | mean \\|P\\| [W] | final z_def [mm] |
 def test_a_quarter_car_bag_is_analysed_as_before(bags, tmp_path) -> None:
     out = tmp_path / "quarter_car"
     assert analyze_main([str(bags["quarter_car"]), "-o", str(out), "--no-figures"]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["integrity.csv", "kpis.csv", "kpis.md", "report.md"]
+    assert sorted(p.name for p in out.iterdir()) == ["integrity.csv", "kpis.csv", "kpis.md", "report.html", "report.md"]
     assert (out / "kpis.md").read_text() == QUARTER_CAR_KPIS_MD
     assert "# Run comparison" in (out / "report.md").read_text()
     run = load_run(bags["quarter_car"])

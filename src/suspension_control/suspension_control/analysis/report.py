@@ -316,10 +316,25 @@ def analyze_bags(paths: Sequence[str | Path], output_dir: str | Path, labels: Se
                ("integrity.csv", integrity_table_csv(result.integrity))]
     if has_actuator_records(result.actuator_kpis):
         outputs.append(("actuator.csv", actuator_table_csv(result.actuator_kpis, result.damper_checks)))
-    for name, text in (*outputs, ("report.md", markdown(_report_blocks(result)))):
+    blocks = _report_blocks(result)
+    html_blocks = blocks
+    if figures:
+        from .html_report import time_series_plot, with_interactive
+
+        html_blocks = with_interactive(blocks, time_series_plot(result.runs), "Time series (interactive)")
+    for name, text in (*outputs, ("report.md", markdown(blocks))):
         write_text_atomically(output / name, text)
         result.files.append(output / name)
+    _write_html(output, html_blocks, result.files)
     return result
+
+
+def _write_html(output: Path, blocks: Sequence[Block], files: list[Path]) -> None:
+    """``report.html`` (:mod:`.html_report`): the blocks of report.md, the figures inline."""
+    from .html_report import render_html
+
+    write_text_atomically(output / "report.html", render_html(blocks, output))
+    files.append(output / "report.html")
 
 
 def _has_window(window_s: Window | None) -> bool:
@@ -502,9 +517,16 @@ def analyze_full_vehicle_bags(paths: Sequence[str | Path], output_dir: str | Pat
                ("integrity.csv", integrity_table_csv(result.integrity))]
     if has_actuator_records(result.actuator_kpis):
         outputs.append(("actuator.csv", actuator_table_csv(result.actuator_kpis, result.damper_checks)))
-    for name, text in (*outputs, ("report.md", markdown(_full_vehicle_report_blocks(result)))):
+    blocks = _full_vehicle_report_blocks(result)
+    html_blocks = blocks
+    if figures:
+        from .html_report import chassis_plot, with_interactive
+
+        html_blocks = with_interactive(blocks, chassis_plot(result.runs), "Chassis motion (interactive)")
+    for name, text in (*outputs, ("report.md", markdown(blocks))):
         write_text_atomically(output / name, text)
         result.files.append(output / name)
+    _write_html(output, html_blocks, result.files)
     return result
 
 
