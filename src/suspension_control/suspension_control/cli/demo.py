@@ -545,6 +545,8 @@ def main(args: list[str] | None = None) -> int:
         return 130
     reports = ", ".join(str(group.output_dir / "report") for group in groups)
     print(f"[demo] done in {time.monotonic() - t0:.1f} s; report: {reports}", flush=True)
+    pages = ", ".join(str(group.output_dir / "report" / "report.html") for group in groups)
+    print(f"[demo] HTML report (open in a browser): {pages}", flush=True)
     return EXIT_OK
 
 
