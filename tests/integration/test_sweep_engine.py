@@ -23,7 +23,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from suspension_control.sweeps.engine import SweepError, load_results, run_sweep, task_seed
+from suspension_control.sweeps.engine import (MANIFEST_FILE, SweepError, SweepIncomplete, load_results, run_sweep,
+                                               task_seed)
+
+pytestmark = pytest.mark.slow
 
 SWEEP_SEED = 16
 
@@ -33,6 +36,8 @@ def cheap_task(task: dict) -> dict:
     Path(task["markers"], f"{task['task_id']}.{os.getpid()}.{uuid.uuid4().hex}").touch()
     if task["kind"] == "lti":
         return lti_task(task)
+    if task.get("die_if") and Path(task["die_if"]).exists():
+        os._exit(3)   # the worker process dies under the task: an engine-side failure (KilledWorker at last)
     if task["delay_s"]:
         time.sleep(task["delay_s"])  # stands for work: the kill tests need tasks still running
     if task["x"] == 3:
@@ -170,6 +175,73 @@ def test_resume_refuses_another_sweeps_output(tmp_path) -> None:
     assert "\n" not in str(err.value)
     with pytest.raises(SweepError, match="1 recorded task"):
         run_sweep(make_tasks(tmp_path / "m", 2, lti=False), cheap_task, output, workers=1, progress=False)
+
+
+def test_resume_refuses_an_output_of_another_fingerprint_in_one_line(tmp_path) -> None:
+    (tmp_path / "m").mkdir()
+    output = tmp_path / "out"
+    tasks = make_tasks(tmp_path / "m", 2, lti=False)
+    run_sweep(tasks, cheap_task, output, workers=1, progress=False, fingerprint="sweep-a")
+    assert (output / MANIFEST_FILE).exists()
+    again = run_sweep(tasks, cheap_task, output, workers=1, progress=False, fingerprint="sweep-a")
+    assert (again.skipped, again.computed) == (2, 0)
+    with pytest.raises(SweepError, match="written by another sweep") as err:
+        run_sweep(tasks, cheap_task, output, workers=1, progress=False, fingerprint="sweep-b")
+    assert "\n" not in str(err.value)
+    (tmp_path / "plain").mkdir()
+    run_sweep(tasks, cheap_task, tmp_path / "plain", workers=1, progress=False)   # records, no manifest
+    with pytest.raises(SweepError, match="without a _sweep.json"):
+        run_sweep(tasks, cheap_task, tmp_path / "plain", workers=1, progress=False, fingerprint="sweep-a")
+
+
+def test_a_task_lost_to_the_engine_is_not_recorded_and_a_new_run_computes_it(tmp_path) -> None:
+    markers, output, die = tmp_path / "markers", tmp_path / "out", tmp_path / "die"
+    markers.mkdir()
+    die.touch()
+    tasks = make_tasks(markers, 3, lti=False)
+    tasks[1]["die_if"] = str(die)   # t001 kills its worker each time: KilledWorker after the allowed retries
+    with pytest.raises(SweepIncomplete, match=r"did not finish, e\.g\. 't00[12]' \(KilledWorker") as err:
+        run_sweep(tasks, cheap_task, output, workers=1, progress=False)
+    assert "\n" not in str(err.value)
+    # The task and any task queued on its dying worker are left out, never recorded as failed.
+    columns = load_results(output) if output.is_dir() else {"task_id": [], "error": []}
+    recorded = list(columns["task_id"])
+    assert "t001" not in recorded and set(columns["error"]) <= {None}
+    die.unlink()
+    run = run_sweep(tasks, cheap_task, output, workers=1, progress=False)
+    assert (run.skipped, run.computed, run.failed) == (len(recorded), 3 - len(recorded), 0)
+    assert list(load_results(output)["task_id"]) == ["t000", "t001", "t002"]
+
+
+def test_a_cluster_restart_mid_sweep_keeps_the_finished_records(tmp_path, start_process) -> None:
+    address, processes = start_cluster(start_process, tmp_path)
+    markers, output = tmp_path / "markers", tmp_path / "out"
+    markers.mkdir()
+    tasks = make_tasks(markers, 12, delay_s=0.5, lti=False)
+    outcome: dict = {}
+
+    def sweep() -> None:
+        try:
+            run_sweep(tasks, cheap_task, output, scheduler=address, progress=False)
+        except Exception as exc:  # noqa: BLE001 - the test asserts on what the sweep raised
+            outcome["error"] = exc
+
+    thread = threading.Thread(target=sweep)
+    thread.start()
+    wait_for(lambda: len(recorded_ids(output)) >= 2, 30, "2 recorded tasks")
+    from distributed import Client
+
+    with Client(address, timeout=30) as other:
+        other.restart()   # cancels every task of the cluster, the sweep's too
+    thread.join(timeout=60)
+    assert not thread.is_alive()
+    error = outcome.get("error")
+    assert isinstance(error, SweepIncomplete) and "did not finish" in str(error) and "\n" not in str(error), error
+    recorded = recorded_ids(output)
+    assert 2 <= len(recorded) < 12 and set(load_results(output)["error"]) == {None}
+    run = run_sweep(tasks, cheap_task, output, scheduler=address, progress=False)
+    assert run.skipped == len(recorded) and recorded_ids(output) == [t["task_id"] for t in tasks]
+    stop_cluster(processes)
 
 
 def test_a_killed_sweep_resumes_without_running_its_recorded_tasks_again(tmp_path, start_process) -> None:

@@ -121,3 +121,51 @@ def test_an_unstable_sample_is_reported_unstable_not_an_error() -> None:
     nominal = evaluate_task(sweep, sweep.nominal_task("lti"))
     assert nominal["road_failsafe_updates"] == 0 and nominal["step_failsafe_updates"] == 0
     assert nominal["road_rms_deflection_m"] != row["road_rms_deflection_m"]
+
+
+@pytest.mark.parametrize("strategy, field, words", [
+    ({"name": "lti", "controller_file": "no_such_controller.yaml"}, "controller_file", "file not found"),
+    ({"name": "lti", "strategy": "lti"}, "controller_file", "needs a vertex-controller file"),
+    ({"name": "lpv", "controller_file": str(REPO / "config" / "controllers" / "lpv.yaml"), "rho_max": 5.0},
+     "controller_file", "outside the controller's theta bounds"),
+])
+def test_a_bad_strategy_is_refused_at_load_naming_its_entry(strategy, field, words) -> None:
+    with pytest.raises(ConfigError) as caught:
+        load_monte_carlo(_block(strategies=[{"name": "passive"}, strategy]), "mc.yaml", [])
+    assert caught.value.field == f"sweep.strategies[1].{field}" and words in caught.value.problem
+    assert "\n" not in str(caught.value)
+
+
+def test_a_strategy_file_is_found_from_the_sweep_files_folder(tmp_path: Path) -> None:
+    (tmp_path / "mine.yaml").write_bytes(LTI_FILE.read_bytes())
+    sweep = load_monte_carlo(_block(strategies=[{"name": "lti", "controller_file": "mine.yaml"}]),
+                             str(tmp_path / "mc.yaml"), [tmp_path])
+    assert sweep.strategies[0].values["controller_file"] == str(tmp_path / "mine.yaml")
+    assert str(tmp_path / "mine.yaml") in sweep.files()
+
+
+def test_the_fingerprint_sees_the_config_and_the_contents_of_the_files_it_reads(tmp_path: Path) -> None:
+    from suspension_control.cli.sweep import load_sweep
+
+    vehicle = tmp_path / "car.yaml"
+    vehicle.write_bytes((REPO / "config" / "vehicle" / "renault_scenic.yaml").read_bytes())
+    controller = tmp_path / "lti.yaml"
+    controller.write_bytes(LTI_FILE.read_bytes())
+    config = tmp_path / "mc.yaml"
+
+    def fingerprint(**overrides) -> str:
+        block = _block(vehicle_file="car.yaml", strategies=[{"name": "passive"},
+                                                            {"name": "lti", "controller_file": "lti.yaml"}])
+        block.update(overrides)
+        config.write_text(yaml.safe_dump({"sweep": block}))
+        return load_sweep(config)[4]
+
+    first = fingerprint()
+    assert fingerprint() == first
+    changed = {"seed": fingerprint(seed=8), "force bound": fingerprint(force_bound_n=2000.0),
+               "road": fingerprint(road={"road_class": "D"}), "step": fingerprint(step={"height_m": -0.03})}
+    vehicle.write_text(vehicle.read_text() + "\n# a comment: the file's contents changed\n")
+    changed["vehicle file"] = fingerprint()
+    controller.write_text(controller.read_text() + "\n# changed\n")
+    changed["controller file"] = fingerprint()
+    assert len({first, *changed.values()}) == len(changed) + 1, changed

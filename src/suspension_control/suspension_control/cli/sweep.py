@@ -11,8 +11,9 @@ or ``kind: design`` (:mod:`suspension_control.sweeps.design_sweep`). ``--output 
 computes only the tasks it lacks) and ``report.md`` with its figures.
 
 Exit status (src/suspension_core/suspension_core/cli.py): 0 every task done and the report written;
-2 bad input, nothing done (the sweep file, an option, the output folder, an unreachable scheduler);
-1 the sweep ran but a task failed (each is recorded with its error and listed in the report) or an
+2 bad input, nothing done (the sweep file, an option, the output folder or one another sweep wrote,
+an unreachable scheduler); 1 the sweep ran but a task failed (each is recorded with its error and
+listed in the report), did not finish (cancelled, lost to the cluster: a new run computes it) or an
 output could not be written.
 """
 from __future__ import annotations
@@ -43,8 +44,15 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def load_sweep(path: str | Path) -> tuple[str, Any, list[dict[str, Any]], Any]:
-    """The sweep of a sweep file: ``(kind, sweep, tasks, task function)`` (ConfigError naming file and field)."""
+def load_sweep(path: str | Path) -> tuple[str, Any, list[dict[str, Any]], Any, str]:
+    """The sweep of a sweep file: ``(kind, sweep, tasks, task function, fingerprint)``.
+
+    The fingerprint (:func:`~suspension_control.sweeps.engine.sweep_fingerprint`) covers the checked
+    ``sweep:`` block and the contents of every file the sweep reads (vehicle, controller, params and
+    design files), so that a resumed output is refused when any of them changed. ConfigError naming
+    the file and the field.
+    """
+    from suspension_control.sweeps.engine import sweep_fingerprint
     from suspension_control.sweeps.design_sweep import evaluate_design_task, load_design_sweep
     from suspension_control.sweeps.monte_carlo import evaluate_task, load_monte_carlo, load_sweep_block
     from suspension_core.fields import MappingFields
@@ -53,9 +61,11 @@ def load_sweep(path: str | Path) -> tuple[str, Any, list[dict[str, Any]], Any]:
     kind = MappingFields(block, source, "sweep").choice("kind", ("monte_carlo", "design"))
     if kind == "monte_carlo":
         sweep = load_monte_carlo(block, source, base)
-        return kind, sweep, sweep.tasks(), functools.partial(evaluate_task, sweep)
-    sweep = load_design_sweep(block, source, base)
-    return kind, sweep, sweep.tasks(), functools.partial(evaluate_design_task, sweep)
+        function = functools.partial(evaluate_task, sweep)
+    else:
+        sweep = load_design_sweep(block, source, base)
+        function = functools.partial(evaluate_design_task, sweep)
+    return kind, sweep, sweep.tasks(), function, sweep_fingerprint(dict(block), sweep.files())
 
 
 def rows_of(columns: dict[str, Any]) -> list[dict[str, Any]]:
@@ -76,20 +86,28 @@ def main(args: Sequence[str] | None = None) -> int:
         if opts.scheduler is not None and opts.workers is not None:
             raise UsageError("--workers: sizes the embedded cluster, not one given by --scheduler")
         config = check_input_file(opts.config, "sweep file")
-        kind, sweep, tasks, function = load_sweep(config)
+        kind, sweep, tasks, function, fingerprint = load_sweep(config)
         out = check_output_dir(opts.output or Path("out/sweeps") / config.stem)
-    except (UsageError, ConfigError) as exc:
+    except (UsageError, ConfigError, engine.SweepError) as exc:
         print_error(PROG, exc)
         return EXIT_USAGE
     command = " ".join(["ros2 run suspension_control sweep", str(opts.config)]
                        + ([f"--output {opts.output}"] if opts.output else []))
     try:
         run = engine.run_sweep(tasks, function, out / RESULTS_FILE, scheduler=opts.scheduler,
-                               workers=opts.workers, progress=not opts.quiet, label=f"{kind} {config.stem}")
+                               workers=opts.workers, progress=not opts.quiet, label=f"{kind} {config.stem}",
+                               fingerprint=fingerprint)
         rows = rows_of(engine.load_results(out / RESULTS_FILE))
+    except engine.SweepIncomplete as exc:   # started: a task did not finish or a record was not written
+        print_error(PROG, exc)
+        return EXIT_FAILURE
     except engine.SweepError as exc:   # an unreachable scheduler, another sweep's output: nothing done
         print_error(PROG, exc)
         return EXIT_USAGE
+    except OSError as exc:   # the output folder failing under the run (os.replace of a part, a full disk)
+        print_error(PROG, f"output folder {out}: {exc.strerror or exc}"
+                    + (f" ({Path(exc.filename).name})" if exc.filename else ""))
+        return EXIT_FAILURE
     from suspension_control.sweeps.report import failed, write_design_report, write_monte_carlo_report
 
     try:

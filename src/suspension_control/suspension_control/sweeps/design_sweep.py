@@ -36,6 +36,18 @@ class DesignSweep:
     axes: dict   # axis name -> tuple of values, in the file's order
     defaults: dict   # the value of each rho axis left out
 
+    def files(self) -> list[str]:
+        """Every file the sweep reads: the design file and the vehicle file it names, full paths."""
+        from suspension_core.yaml_io import load_yaml_file
+
+        names = [self.design_file]
+        design = load_yaml_file(self.design_file).get("design")
+        vehicle = design.get("vehicle_file") if isinstance(design, Mapping) else None
+        if isinstance(vehicle, str) and vehicle:
+            names.append(str(resolve_path(vehicle, [Path(self.design_file).parent], source=self.design_file,
+                                          field="design.vehicle_file")))
+        return sorted(set(names))
+
     def tasks(self) -> list[dict[str, Any]]:
         """One task per grid point: ``task_id`` and every axis's value (rho1, rho2 always)."""
         names = list(self.axes)

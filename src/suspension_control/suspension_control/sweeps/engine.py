@@ -43,10 +43,19 @@ _PART_PREFIX = "part-"
 _PART_SUFFIX = ".parquet"
 #: Progress lines at most this often [s] (and always at the end).
 _PROGRESS_PERIOD_S = 0.2
+#: The output's manifest: the sweep's fingerprint (Parquet readers skip names starting with _ or .).
+MANIFEST_FILE = "_sweep.json"
 
 
 class SweepError(Exception):
     """A sweep that cannot run or cannot be read; the message is one line naming the cause."""
+
+
+class SweepIncomplete(SweepError):
+    """A sweep that started but did not finish every task (cancelled, lost to the engine, or a write failed).
+
+    The tasks recorded so far stay in the output; a new run on it computes the others.
+    """
 
 
 @dataclass
@@ -199,7 +208,10 @@ def _read_table(folder: Path):
     if not tables:
         return None
     try:
-        table = pa.concat_tables(tables, promote_options="permissive")
+        # One schema over every part: a part of failed tasks only lacks the result columns, a column
+        # may be null in one part and typed in another (a reader of the first part's schema drops them).
+        schema = pa.unify_schemas([t.schema for t in tables], promote_options="permissive")
+        table = pa.concat_tables(tables, promote_options="permissive").select(schema.names)
     except pa.ArrowException as exc:
         raise SweepError(f"{folder}: parts with incompatible columns ({_one_line(exc)})") from None
     if "task_id" not in table.column_names:
@@ -223,7 +235,7 @@ def _write_part(folder: Path, records: list[dict], run_id: str, sequence: int) -
         pq.write_table(table, temporary)
     except pa.ArrowException as exc:
         temporary.unlink(missing_ok=True)
-        raise SweepError(f"{folder}: cannot write the records ({_one_line(exc)})") from None
+        raise SweepIncomplete(f"{folder}: cannot write the records ({_one_line(exc)})") from None
     os.replace(temporary, folder / name)
 
 
@@ -279,6 +291,47 @@ def _check_resume(folder: Path, prepared: list[dict], recorded: dict[str, str]) 
     if foreign:
         raise SweepError(f"output {folder}: {len(foreign)} recorded task(s) are not in this sweep, e.g. "
                          f"{foreign[0]!r} (another sweep's output: use a new output path)")
+
+
+def sweep_fingerprint(config: Any, files: Sequence[str | os.PathLike]) -> str:
+    """A fingerprint of a sweep: its checked configuration and the contents of every file it reads.
+
+    ``config`` is JSON-serializable (e.g. the sweep file's block); ``files`` are read here, so a
+    change in a vehicle, controller or design file changes the fingerprint though its name does not.
+    """
+    hasher = hashlib.sha256(json.dumps(config, sort_keys=True, default=_json_default, allow_nan=True).encode())
+    for path in sorted({str(Path(p).resolve()) for p in files}):
+        hasher.update(b"\0" + path.encode() + b"\0")
+        try:
+            hasher.update(hashlib.sha256(Path(path).read_bytes()).digest())
+        except OSError as exc:
+            raise SweepError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    return hasher.hexdigest()[:32]
+
+
+def _check_manifest(folder: Path, fingerprint: str | None, has_records: bool) -> None:
+    """Refuse an output another sweep wrote (another fingerprint); write the manifest of a new one."""
+    if fingerprint is None:
+        return
+    manifest = folder / MANIFEST_FILE
+    if manifest.exists():
+        try:
+            recorded = json.loads(manifest.read_text()).get("fingerprint")
+        except (OSError, ValueError, AttributeError):
+            raise SweepError(f"output {folder}: {MANIFEST_FILE} is not a sweep manifest") from None
+        if recorded != fingerprint:
+            raise SweepError(f"output {folder}: written by another sweep (its configuration or a file it reads "
+                             "changed since): use a new output path")
+        return
+    if has_records:
+        raise SweepError(f"output {folder}: records without a {MANIFEST_FILE} (another sweep's output?): "
+                         "use a new output path")
+    temporary = folder / f".{MANIFEST_FILE}.tmp"
+    try:
+        temporary.write_text(json.dumps({"fingerprint": fingerprint}) + "\n")
+        os.replace(temporary, manifest)
+    except OSError as exc:
+        raise SweepError(f"output {folder}: cannot write {MANIFEST_FILE}: {exc.strerror or exc}") from None
 
 
 # -- the cluster ------------------------------------------------------------------------------
@@ -385,7 +438,7 @@ class _Progress:
 
 def run_sweep(tasks: Sequence[Mapping], function: Callable[[dict], Mapping], output_path: str | os.PathLike | None,
               *, scheduler: str | None = None, workers: int | None = None, progress: bool = True,
-              timeout_s: float = DEFAULT_TIMEOUT_S, label: str = "sweep") -> SweepRun:
+              timeout_s: float = DEFAULT_TIMEOUT_S, label: str = "sweep", fingerprint: str | None = None) -> SweepRun:
     """Run every task of a sweep on a Dask cluster, recording each result as it arrives.
 
     Parameters
@@ -415,6 +468,10 @@ def run_sweep(tasks: Sequence[Mapping], function: Callable[[dict], Mapping], out
         Bound on connecting to ``scheduler`` and on waiting for its first worker.
     label : str
         Name shown in the progress line.
+    fingerprint : str, optional
+        What defines the sweep beyond its tasks (its configuration and the files it reads,
+        e.g. :func:`sweep_fingerprint`): kept in the output's manifest (``_sweep.json``), and an
+        output whose manifest holds another one is refused, so that rows of two sweeps never mix.
 
     Returns
     -------
@@ -425,6 +482,10 @@ def run_sweep(tasks: Sequence[Mapping], function: Callable[[dict], Mapping], out
     SweepError
         A malformed task list, an output that cannot be written or belongs to another
         sweep, an unreachable scheduler or one without workers: one line each.
+    SweepIncomplete
+        (a SweepError) The sweep started but a task did not finish (cancelled, lost to the
+        engine, e.g. its worker killed too often) or a record could not be written: the
+        records written so far stay, a new run computes the rest.
     """
     start = time.perf_counter()
     if workers is not None and (not isinstance(workers, numbers.Integral) or workers < 1):
@@ -438,19 +499,24 @@ def run_sweep(tasks: Sequence[Mapping], function: Callable[[dict], Mapping], out
     if output_path is not None:
         folder = _open_output(output_path)
         recorded = _recorded_digests(folder)
+        _check_manifest(folder, fingerprint, bool(recorded))
         _check_resume(folder, prepared, recorded)
         pending = [p for p in prepared if p["task"]["task_id"] not in recorded]
         skipped = len(prepared) - len(pending)
     shown = _Progress(label, len(prepared), skipped, progress)
     records: list[dict] = []
     failed = 0
+    run_id = f"{time.strftime('%Y%m%dT%H%M%S')}-{uuid.uuid4().hex[:8]}"
     if pending:
         size = min(workers or default_workers(), len(pending))
-        run_id = f"{time.strftime('%Y%m%dT%H%M%S')}-{uuid.uuid4().hex[:8]}"
         with _sigterm_as_exit(), _client(scheduler, size, float(timeout_s)) as client:
             records, failed = _run_on(client, pending, function, folder, run_id, shown)
-        if folder is not None:
+    if folder is not None:   # also when nothing was pending: the parts a killed run left become one
+        try:
             _compact(folder, run_id)
+        except OSError as exc:
+            raise SweepIncomplete(f"output {folder}: cannot merge the parts: {exc.strerror or exc} "
+                                  "(every record is kept in its part)") from None
     shown.update(0, 0, final=True)
     records.sort(key=lambda r: r["task_id"])
     return SweepRun(total=len(prepared), skipped=skipped, computed=len(records), failed=failed,
@@ -468,23 +534,39 @@ def _run_on(client, pending: list[dict], function: Callable, folder: Path | None
     records: list[dict] = []
     failed = 0
     sequence = 0
+    unfinished: list[tuple[str, str]] = []   # (task_id, why): cancelled or lost to the engine, not recorded
     # batches(): every future finished since the last batch; each batch is one part file, so a
     # record is on disk before the engine waits again, and fast tasks do not make one file each.
     for batch in as_completed(futures, with_results=True, raise_errors=False).batches():
         fresh = []
         for future, result in batch:
             p = task_of.pop(future.key)
-            if future.status == "error":  # (type, exception, traceback), e.g. KilledWorker or unpicklable
-                result = _record(p["task"], p["digest"], None, _one_line(result[1]), float("nan"))
-            fresh.append(result)
+            # Only a finished future holds a record: a task function's exception is in it (_execute).
+            # An error here is the engine's (KilledWorker, an unpicklable task), a cancelled future the
+            # cluster's (a restart): left unrecorded, so that a new run on the output computes them again.
+            if future.status == "finished" and isinstance(result, dict):
+                fresh.append(result)
+            else:
+                why = _one_line(result[1]) if future.status == "error" and isinstance(result, tuple) \
+                    else future.status
+                unfinished.append((p["task"]["task_id"], why))
             future.release()
-        if folder is not None:
-            _write_part(folder, fresh, run_id, sequence)
+        if folder is not None and fresh:
+            try:
+                _write_part(folder, fresh, run_id, sequence)
+            except OSError as exc:
+                raise SweepIncomplete(f"output {folder}: cannot write the records: {exc.strerror or exc} "
+                                      f"({len(records)} tasks recorded by this run)") from None
             sequence += 1
         records.extend(fresh)
         new_failures = sum(1 for r in fresh if r["error"] is not None)
         failed += new_failures
         shown.update(len(fresh), new_failures)
+    if unfinished:
+        unfinished.sort()
+        raise SweepIncomplete(f"{len(unfinished)} task(s) did not finish, e.g. {unfinished[0][0]!r} "
+                              f"({unfinished[0][1]}); {len(records)} recorded by this run: run again to compute "
+                              "the others")
     return records, failed
 
 

@@ -35,6 +35,7 @@ import numpy as np
 
 from suspension_core.errors import ConfigError
 from suspension_core.fields import MappingFields
+from suspension_core.parameters import ParameterError
 from suspension_core.paths import resolve_path
 from suspension_core.vehicle import VehicleParameters, load_vehicle
 from suspension_core.yaml_io import load_yaml_block
@@ -136,10 +137,12 @@ def parse_distribution(data: Any, source: str | Path, prefix: str, positive: boo
 
 @dataclass(frozen=True)
 class StrategyEntry:
-    """A compared strategy: its label (the task_id's suffix) and the controller node's parameter values."""
+    """A compared strategy: its label (the task_id's suffix), the controller node's parameter values and
+    its params file (full path, or empty)."""
 
     label: str
     values: dict
+    params_file: str = ""
 
 
 @dataclass(frozen=True)
@@ -198,13 +201,27 @@ class MonteCarloSweep:
                               **parameters})
         return tasks
 
+    def files(self) -> list[str]:
+        """Every file the sweep reads (its vehicle file and each strategy's files), full paths."""
+        names = {self.vehicle_file}
+        for entry in self.strategies:
+            names.update(str(v) for k, v in entry.values.items() if k.endswith("_file") and v)
+            names.update([entry.params_file] if entry.params_file else [])
+        return sorted(names)
+
     def nominal_task(self, label: str) -> dict[str, Any]:
         """The task of the nominal car for one strategy (``task_id`` ``nominal-<label>``)."""
         return {"task_id": f"nominal-{label}", "sample": -1, "strategy": label, **self.nominal}
 
 
-def _strategy_entries(f: MappingFields, source: str, base: list[Path]) -> tuple[StrategyEntry, ...]:
+def _strategy_entries(f: MappingFields, source: str, base: list[Path], vehicle_file: str) -> tuple[StrategyEntry, ...]:
+    """The checked strategies, each controller built once (a bad entry refused here, not in every task).
+
+    A file a strategy names (``*_file``) is resolved as the node resolves it, from the folder of the
+    file that names it first (the sweep file, or its ``params_file``), and kept as a full path.
+    """
     from suspension_control.runtime.configuration import PARAMETERS as CONTROLLER_PARAMETERS
+    from suspension_control.runtime.configuration import build_controller
 
     items = f.nonempty_list("strategies")
     entries: list[StrategyEntry] = []
@@ -222,8 +239,10 @@ def _strategy_entries(f: MappingFields, source: str, base: list[Path]) -> tuple[
         params_file = item.pop("params_file", None)
         if params_file is not None:
             path = resolve_path(str(params_file), base, source=source, field=f"{prefix}.params_file")
-            values.update(_node_parameters(path))
-        values.update(item)
+            params_file = str(path)
+            values.update(_resolved_files(_node_parameters(path), [path.parent], str(path),
+                                          "controller_node.ros__parameters"))
+        values.update(_resolved_files(item, base, source, prefix))
         values.setdefault("strategy", label)
         for name in values:
             if name not in CONTROLLER_PARAMETERS:
@@ -232,9 +251,31 @@ def _strategy_entries(f: MappingFields, source: str, base: list[Path]) -> tuple[
         if values["strategy"] not in STRATEGIES:
             raise ConfigError(source, f"{prefix}.strategy", f"expected one of {', '.join(STRATEGIES)}, "
                               f"got {values['strategy']!r}")
+        values.setdefault("vehicle_file", vehicle_file)
+        for spec in CONTROLLER_PARAMETERS:   # the files read by default, named in full (the sweep's fingerprint)
+            if spec.name.endswith("_file") and spec.default and spec.name not in values:
+                try:
+                    values[spec.name] = str(resolve_path(spec.default))
+                except ConfigError:
+                    pass   # a default file this install lacks: refused below if the strategy reads it
         values["mode"] = "lockstep"   # one answer per measurement, as the loop asks
-        entries.append(StrategyEntry(label, values))
+        try:
+            build_controller(values)
+        except ParameterError as exc:
+            raise ConfigError(source, f"{prefix}.{exc.field}", exc.problem) from None
+        except ConfigError as exc:
+            raise ConfigError(source, prefix, str(exc)) from None
+        entries.append(StrategyEntry(label, values, params_file or ""))
     return tuple(entries)
+
+
+def _resolved_files(values: Mapping[str, Any], base: list[Path], source: str, prefix: str) -> dict[str, Any]:
+    """``values`` with each non-empty ``*_file`` resolved against ``base`` (the one path policy) to a full path."""
+    out = dict(values)
+    for name, value in values.items():
+        if str(name).endswith("_file") and isinstance(value, str) and value:
+            out[name] = str(resolve_path(value, base, source=source, field=f"{prefix}.{name}"))
+    return out
 
 
 def _node_parameters(path: Path) -> dict[str, Any]:
@@ -252,11 +293,10 @@ def load_monte_carlo(data: Mapping[str, Any], source: str, base: list[Path]) -> 
     f.choice("kind", ("monte_carlo",))
     samples = f.integer("samples", minimum=1)
     seed = f.integer("seed", minimum=0)
-    vehicle_file = f.string("vehicle_file", "config/vehicle/renault_scenic.yaml")
-    vehicle = load_vehicle(resolve_path(vehicle_file, base, source=source, field="sweep.vehicle_file"))
-    strategies = _strategy_entries(f, source, base)
-    for entry in strategies:
-        entry.values.setdefault("vehicle_file", vehicle_file)
+    vehicle_file = str(resolve_path(f.string("vehicle_file", "config/vehicle/renault_scenic.yaml"), base,
+                                    source=source, field="sweep.vehicle_file"))
+    vehicle = load_vehicle(vehicle_file)
+    strategies = _strategy_entries(f, source, base, vehicle_file)
     nominal: dict[str, float] = {name: float(getattr(vehicle, name)) for name in VEHICLE_PARAMETERS}
     nominal_block = MappingFields(f._get("nominal", {}), source, "sweep.nominal")
     # Without a given bandwidth the nominal actuator is ideal (an infinite bandwidth: no lag).
