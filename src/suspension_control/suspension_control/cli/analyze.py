@@ -5,7 +5,7 @@ chassis KPIs, each corner's KPIs and figures (chassis_kpis.csv, corner_kpis.csv,
 One comparison holds one kind: a quarter car and a full vehicle are refused together.
 Checks every run's integrity (sequence gaps, duplicates, backward jumps, lockstep
 timeouts, unanswered or repeated commands, foreign publishers), writes PNG figures,
-kpis.csv, kpis.md, integrity.csv and report.md into ``--output`` and prints the KPI and
+kpis.csv, kpis.md, integrity.csv, report.md and report.html into ``--output`` and prints the KPI and
 integrity tables. ``--window T0:T1`` takes the KPIs over ``T0 <= t <= T1`` seconds only
 (either side may be left out: ``0:9``, ``10:``, ``:5``).
 
@@ -215,6 +215,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             print("\nsemi-active damper:")
             print(checks)
     print(f"\nreport: {result.output_dir / 'report.md'}")
+    print(f"HTML report (open in a browser): {result.output_dir / 'report.html'}")
     for check in result.incomplete:
         text = f"{check.path}: incomplete run ({check.label}): {'; '.join(check.reasons)}"
         if args.allow_incomplete:
