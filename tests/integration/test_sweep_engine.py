@@ -244,6 +244,27 @@ def test_a_cluster_restart_mid_sweep_keeps_the_finished_records(tmp_path, start_
     stop_cluster(processes)
 
 
+def test_parts_left_by_a_killed_run_are_merged_with_every_column_when_nothing_is_pending(tmp_path) -> None:
+    import shutil
+
+    import pyarrow.parquet as pq
+
+    (tmp_path / "m").mkdir()
+    tasks = make_tasks(tmp_path / "m", 5, lti=False)[3:]   # t003 fails (no result columns), t004 does not
+    output, other = tmp_path / "out", tmp_path / "other"
+    run_sweep(tasks[:1], cheap_task, output, workers=1, progress=False)
+    run_sweep(tasks[1:], cheap_task, other, workers=1, progress=False)
+    (part,) = other.glob("part-*.parquet")
+    shutil.copy(part, output / "part-zzz.parquet")   # two parts, as a run killed before its merge leaves them
+    run = run_sweep(tasks, cheap_task, output, workers=1, progress=False)
+    assert (run.skipped, run.computed) == (2, 0)
+    assert len(list(output.glob("part-*.parquet"))) == 1
+    columns = load_results(output)
+    assert list(columns["task_id"]) == ["t003", "t004"] and np.isnan(columns["y"][0]) and columns["y"][1] > 15
+    table = pq.read_table(output)   # any Parquet reader: the one part holds every column
+    assert {"y", "label", "even", "error"} <= set(table.column_names) and table.num_rows == 2
+
+
 def test_a_killed_sweep_resumes_without_running_its_recorded_tasks_again(tmp_path, start_process) -> None:
     markers, output = tmp_path / "markers", tmp_path / "results.parquet"
     markers.mkdir()
