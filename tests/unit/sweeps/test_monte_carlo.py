@@ -9,12 +9,13 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
 from suspension_control.cli.sweep import main as sweep_main
 from suspension_control.design.criterion import TERM_NAMES, controller_terms, passive_terms
-from suspension_control.sweeps.monte_carlo import evaluate_task, load_monte_carlo
+from suspension_control.sweeps.monte_carlo import Distribution, evaluate_task, load_monte_carlo
 from suspension_core.cli import EXIT_USAGE
 from suspension_core.controller_file import load_vertex_controllers
 from suspension_core.errors import ConfigError
@@ -169,3 +170,33 @@ def test_the_fingerprint_sees_the_config_and_the_contents_of_the_files_it_reads(
     controller.write_text(controller.read_text() + "\n# changed\n")
     changed["controller file"] = fingerprint()
     assert len({first, *changed.values()}) == len(changed) + 1, changed
+
+
+def test_adding_a_distribution_leaves_the_other_parameters_draws_unchanged() -> None:
+    parameters = dict(_block()["parameters"], damping_n_s_m={"distribution": "uniform", "low": 1000.0, "high": 1600.0})
+    one = load_monte_carlo(_block(parameters=parameters), "mc.yaml", []).tasks()
+    # unsprung_mass_kg comes between the two in PARAMETERS' order: one stream for all would shift damping's draws.
+    parameters["unsprung_mass_kg"] = {"distribution": "normal", "mean": 37.5, "std": 2.0}
+    two = load_monte_carlo(_block(parameters=parameters), "mc.yaml", []).tasks()
+    for name in ("sprung_mass_kg", "damping_n_s_m"):
+        assert [t[name] for t in one] == [t[name] for t in two], name
+    assert len({t["unsprung_mass_kg"] for t in two}) == 3
+
+
+@pytest.mark.parametrize("distribution, mean, std", [
+    (Distribution("uniform", 2.0, 5.0), 3.5, 3.0 / math.sqrt(12.0)),
+    (Distribution("lognormal", 208000.0, 15000.0), 208000.0, 15000.0),
+    # A normal truncated at +-3 std: the mean stays, the std shrinks by sqrt(1 - 6 phi(3) / (2 Phi(3) - 1)).
+    (Distribution("normal", 37.5, 2.0), 37.5, 2.0 * math.sqrt(1.0 - 6.0 * math.exp(-4.5) / math.sqrt(2 * math.pi)
+                                                               / math.erf(3.0 / math.sqrt(2.0)))),
+])
+def test_distribution_draws_have_the_given_mean_and_std(distribution, mean, std) -> None:
+    rng = np.random.default_rng(16)
+    n = 40000
+    draws = np.array([distribution.draw(rng) for _ in range(n)])
+    # Within 4 standard errors (mean: std / sqrt(n); std: about std / sqrt(2 n), a little more for skewed laws).
+    assert abs(draws.mean() - mean) < 4.0 * std / math.sqrt(n)
+    assert abs(draws.std() - std) < 4.0 * 1.5 * std / math.sqrt(2.0 * n)
+    if distribution.kind == "normal":
+        assert np.all(np.abs(draws - distribution.a) <= 3.0 * distribution.b)
+        assert np.max(np.abs(draws - distribution.a)) > 2.5 * distribution.b   # truncated at 3 std, not before

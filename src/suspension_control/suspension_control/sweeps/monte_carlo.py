@@ -2,10 +2,10 @@
 
 A sweep file's ``sweep:`` block of ``kind: monte_carlo`` (:func:`load_monte_carlo`) names the
 nominal car, the strategies and the distributions of the parameters (:data:`PARAMETERS`).
-Sample i draws every parameter from ``numpy.random.default_rng(task_seed(seed, "s000i"))``
-(:func:`.engine.task_seed`) in the order of :data:`PARAMETERS`, so a sample's car depends on the seed
-and its index only, whatever the
-order or the worker the tasks run in. One task per (sample, strategy), ``task_id``
+Sample i draws each parameter from its own stream,
+``numpy.random.default_rng(task_seed(seed, f"s{i:04d}/{name}"))`` (:func:`.engine.task_seed`), so a
+sample's car depends on the seed and its index only, whatever the order or the worker the tasks run
+in, and adding or removing a distribution leaves the other parameters' draws as they were. One task per (sample, strategy), ``task_id``
 ``s0042-lpv``; :func:`evaluate_task` gives its row:
 
 - on the linear model (``suspension_core.linear_models``, through the sampled actuator's lag): the
@@ -184,10 +184,10 @@ class MonteCarloSweep:
         """Sample ``index``'s parameters (the nominal value for each one without a distribution)."""
         from .engine import task_seed
 
-        rng = np.random.default_rng(task_seed(self.seed, f"s{index:04d}"))
         values = dict(self.nominal)
         for name in PARAMETERS:
-            if name in self.distributions:
+            if name in self.distributions:   # one stream per (sample, parameter): independent of the others
+                rng = np.random.default_rng(task_seed(self.seed, f"s{index:04d}/{name}"))
                 values[name] = self.distributions[name].draw(rng)
         return values
 
