@@ -200,3 +200,27 @@ def test_distribution_draws_have_the_given_mean_and_std(distribution, mean, std)
     if distribution.kind == "normal":
         assert np.all(np.abs(draws - distribution.a) <= 3.0 * distribution.b)
         assert np.max(np.abs(draws - distribution.a)) > 2.5 * distribution.b   # truncated at 3 std, not before
+
+
+def test_the_road_kpis_are_taken_after_the_roads_fade_in() -> None:
+    from quarter_car_sim.actuator import ActuatorLimits
+    from quarter_car_sim.roads import Iso8608Road
+    from suspension_control.analysis.kpis import compute_kpis
+    from suspension_control.runtime.configuration import build_controller
+    from suspension_control.sweeps.closed_loop import simulate_closed_loop
+    from suspension_control.sweeps.monte_carlo import time_figures
+
+    sweep = load_monte_carlo(_block(road={"duration_s": 2.0}), "mc.yaml", [])
+    task = sweep.nominal_task("passive")
+    row = time_figures(sweep, sweep.strategies[0], task)
+    values = dict(sweep.strategies[0].values, passive_damping_n_s_m=task["damping_n_s_m"])
+    road = Iso8608Road("C", 20.0, 1, length_m=50.0)
+    setup = build_controller(values)
+    run, _ = simulate_closed_loop(sweep.vehicle, setup, road, 2.0, actuator=ActuatorLimits(
+        force_bound_n=sweep.force_bound_n, bandwidth_hz=20.0, failsafe_damping_n_s_m=setup.settings.failsafe_damping_n_s_m))
+    after = compute_kpis(run, step_time_s=math.nan, window_s=(road.fade_in_s, None))
+    whole = compute_kpis(run, step_time_s=math.nan)
+    assert row["road_rms_accel_m_s2"] == pytest.approx(after.rms_accel_m_s2, rel=1e-9)
+    assert abs(whole.rms_accel_m_s2 - after.rms_accel_m_s2) > 0.05 * after.rms_accel_m_s2
+    with pytest.raises(ConfigError, match="road.duration_s"):
+        load_monte_carlo(_block(road={"duration_s": 1.0}), "mc.yaml", [])

@@ -15,7 +15,8 @@ in, and adding or removing a distribution leaves the other parameters' draws as 
   the middle and rho_max of its schedule (the largest pole of the three), its terms at rho_max
   (the comfort end, where the schedule sits away from the travel ends);
 - in the time domain, the 2-DOF backend closed by the runtime (:mod:`.closed_loop`) on the
-  reference step and an ISO 8608 road: the KPIs of ``analysis.kpis`` (peak and RMS deflection,
+  reference step and an ISO 8608 road (its KPIs over the time after the road's 1 s fade-in): the KPIs
+  of ``analysis.kpis`` (peak and RMS deflection,
   time at an end stop, RMS chassis acceleration and its ISO 2631-1 a_w, tire-load variation)
   and the controller's updates in fail-safe.
 
@@ -316,12 +317,25 @@ def load_monte_carlo(data: Mapping[str, Any], source: str, base: list[Path]) -> 
     force_bound_n = f.number("force_bound_n", 3000.0, positive=True)
     step = _scenario(f._get("step", {}), source, "sweep.step", StepScenario)
     road = _scenario(f._get("road", {}), source, "sweep.road", RoadScenario)
+    fade_in_s = _road_fade_in_s()
+    if not road.duration_s > fade_in_s + 0.1:
+        raise ConfigError(source, "sweep.road.duration_s", f"must be > {fade_in_s + 0.1:g} (the road's KPIs are taken "
+                          f"after its {fade_in_s:g} s fade-in), got {road.duration_s:g}")
     if not 0.0 < step.time_s < step.duration_s:
         raise ConfigError(source, "sweep.step.time_s", f"must be inside (0, duration_s = {step.duration_s:g}), "
                           f"got {step.time_s:g}")
     f.finish()
     return MonteCarloSweep(source, samples, seed, vehicle, vehicle_file, strategies, distributions, nominal,
                            force_bound_n, step, road)
+
+
+def _road_fade_in_s() -> float:
+    """The ISO 8608 road's fade-in [s] (the car starts on a flat road): quarter_car_sim's own default."""
+    import inspect
+
+    from quarter_car_sim.roads import Iso8608Road
+
+    return float(inspect.signature(Iso8608Road).parameters["fade_in_s"].default)
 
 
 def _scenario(data: Any, source: str, prefix: str, kind: type) -> Any:
@@ -449,7 +463,10 @@ def time_figures(sweep: MonteCarloSweep, entry: StrategyEntry, task: Mapping[str
             vehicle, setup, road, duration_s, actuator=limits, deflection_noise_m=float(task["deflection_noise_m"]),
             accel_noise_m_s2=float(task["accel_noise_m_s2"]), seed=_noise_seed(sweep.seed, int(task["sample"]), n),
             label=f"{task['task_id']}-{scenario}")
-        kpis = compute_kpis(run, step_time_s=sweep.step.time_s if scenario == "step" else math.nan).as_dict()
+        if scenario == "step":
+            kpis = compute_kpis(run, step_time_s=sweep.step.time_s).as_dict()
+        else:   # the road's KPIs after its fade-in (the car starts on a flat road): the stationary part
+            kpis = compute_kpis(run, step_time_s=math.nan, window_s=(road.start_time_s + road.fade_in_s, None)).as_dict()
         for name in TIME_KPIS:
             out[f"{scenario}_{name}"] = _finite(kpis[name])
         out[f"{scenario}_failsafe_updates"] = int(failsafe)
