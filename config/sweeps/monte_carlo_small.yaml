@@ -1,7 +1,8 @@
 # A small Monte Carlo sweep (docs/sweeps.md, "Monte Carlo"): 24 cars drawn around the Renault
-# Scenic quarter car (a payload of up to 100 kg, worn dampers, tire pressure, a 15-40 Hz actuator,
-# sensor noise), each with passive, the comfort LTI, the LPV and Skyhook: 96 tasks, about 30 s
-# on two cores (the embedded cluster's start included). Run:
+# Scenic quarter car (its 315 kg sprung mass from 15 kg lighter to 100 kg heavier, worn dampers,
+# tire pressure, a 15-40 Hz actuator, sensor noise), each with passive and the three active
+# strategies (the comfort LTI, the LPV and Skyhook): 96 tasks, about 30 s on two cores (the
+# embedded cluster's start included). Run:
 #   ros2 run suspension_control sweep config/sweeps/monte_carlo_small.yaml --output out/sweep_small
 sweep:
   kind: monte_carlo
@@ -16,7 +17,7 @@ sweep:
   nominal:
     actuator_bandwidth_hz: 20.0     # config/vehicle/actuator_active_20hz.yaml
   parameters:
-    sprung_mass_kg: {distribution: uniform, low: 300.0, high: 415.0}       # 315 kg empty, up to 100 kg payload
+    sprung_mass_kg: {distribution: uniform, low: 300.0, high: 415.0}       # 315 kg nominal: -15 kg to +100 kg
     unsprung_mass_kg: {distribution: normal, mean: 37.5, std: 2.0}
     spring_stiffness_n_m: {distribution: normal, mean: 29500.0, std: 1500.0}
     damping_n_s_m: {distribution: uniform, low: 1000.0, high: 1600.0}      # worn to new

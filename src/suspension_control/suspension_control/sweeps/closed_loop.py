@@ -1,7 +1,8 @@
 """Plant and controller in one loop without ROS: the 2-DOF backend closed by the runtime.
 
-This module is the studies' one exception to "suspension_control imports nothing of
-quarter_car_sim" (docs/architecture.md, rule 3): a sweep runs thousands of closed loops,
+This module and the Monte Carlo task (:mod:`.monte_carlo`, which builds the roads and the actuator
+limits) are the exception to "suspension_control imports nothing of quarter_car_sim"
+(docs/architecture.md, rule 3): a sweep runs thousands of closed loops,
 and a ROS graph per run would cost more than the run. The plant is the plant node's own
 corner (:class:`quarter_car_sim.pacing.Corner`: the actuator, then the 2-DOF backend with its
 end stops and tire lift-off); the controller is the runtime the controller node runs
@@ -17,7 +18,6 @@ with the frequency-domain criterion. Plain Python + numpy, no ROS.
 """
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Optional
 
@@ -100,9 +100,3 @@ def simulate_closed_loop(vehicle: VehicleParameters, setup: ControllerSetup, roa
 def _strategy_name(setup: ControllerSetup) -> str:
     strategy: Optional[object] = setup.strategy
     return str(getattr(strategy, "name", type(strategy).__name__))
-
-
-def finite_or_nan(value: float) -> float:
-    """``value`` as a float, NaN when it is not finite (a diverged run's figures)."""
-    value = float(value)
-    return value if math.isfinite(value) else math.nan
