@@ -40,10 +40,11 @@ ROS_CLIENT_LIBRARIES = ("rclpy", "rcl_interfaces")
 #: function (it runs only when the demo shows progress; the demo itself starts every node
 #: as a process).
 ROS_CLIENT_EXCEPTIONS = ("suspension_control.cli.demo",)
-#: The one exception to "suspension_control imports nothing of quarter_car_sim": the sweeps (studies
-#: of many closed loops) run the plant's 2-DOF backend and actuator with the runtime in one process,
-#: without ROS, rather than a copy of the plant.
-PLANT_IMPORT_EXCEPTIONS = ("suspension_control.sweeps",)
+#: The one exception to "suspension_control imports nothing of quarter_car_sim": the two modules of the
+#: sweeps that run the plant (studies of many closed loops: the plant's 2-DOF backend and actuator with
+#: the runtime in one process, without ROS, rather than a copy of the plant). The rest of the sweeps
+#: (the engine the criterion grid of design/ runs on, the design sweep, the reports) does not.
+PLANT_IMPORT_EXCEPTIONS = ("suspension_control.sweeps.closed_loop", "suspension_control.sweeps.monte_carlo")
 
 
 @pytest.fixture(scope="module")
@@ -103,11 +104,19 @@ def test_the_control_package_imports_nothing_of_the_plant_package(imports) -> No
     assert not found, _report(found)
 
 
-def test_only_the_sweeps_import_the_plant_and_they_do(imports) -> None:
-    # The exception is used (else it should go), and is the sweeps' alone: not the runtime's, not a node's.
+def test_only_the_sweeps_plant_modules_import_the_plant_and_they_do(imports) -> None:
+    # The exception is used (else it should go), and is these modules' alone: not the engine's, not a node's.
     importers = {item.module for item in imports
                  if _in(item.module, "suspension_control") and _in(item.target, "quarter_car_sim")}
-    assert importers and all(any(_in(m, allowed) for allowed in PLANT_IMPORT_EXCEPTIONS) for m in importers), importers
+    assert importers == set(PLANT_IMPORT_EXCEPTIONS), importers
+
+
+def test_design_and_runtime_import_nothing_of_the_plant_running_modules(imports) -> None:
+    # design/ runs its criterion grid on sweeps/engine.py; the plant-running modules import design/:
+    # design importing them would make design and the plant one cycle.
+    found = _violations(imports, "suspension_control.design", PLANT_IMPORT_EXCEPTIONS)
+    found += _violations(imports, "suspension_control.runtime", PLANT_IMPORT_EXCEPTIONS)
+    assert not found, _report(found)
 
 
 def test_runtime_imports_nothing_of_design(imports) -> None:
