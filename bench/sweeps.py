@@ -10,9 +10,12 @@ Run: ``source ros2_ws/env.sh && python bench/sweeps.py [--workers 1 2] [--noop-t
 - the criterion grid (``study.lti_grid`` of ``config/design/lti_comfort.yaml``, its gamma
   relaxation) of ``--points`` x ``--points`` on 1 and 2 workers, beside the figures of the
   private process pool it replaces (bench/README.md, "synthesis.py");
-- a projection to a 64-worker cluster: ``T = start + N c / 64 + N o`` with c the grid's
-  per-point cost measured on 1 worker and o the per-task overhead of the no-op sweeps (the
-  scheduler and the recording are serial: they bound the rate at 1 / o tasks/s).
+- a projection to a 64-worker cluster: ``T = start + w + N c / 64 + N o``, with o the per-task
+  overhead and start the cluster's start of the no-op sweeps, w a worker's warm-up (its first
+  point's imports and solver set-up: a 1-point grid on 1 worker, less start, o and c) and c the
+  per-point cost on 1 worker, ``c = (T1 - start - w - N o) / N`` from the grid's time T1 (the
+  scheduler and the recording are serial: they bound the rate at 1 / o tasks/s; the workers warm
+  up in parallel, once each).
 """
 from __future__ import annotations
 
@@ -72,6 +75,20 @@ def bench_noop(sizes: list[int], workers: list[int]) -> dict[int, tuple[float, f
     return fits
 
 
+def _grid_s(spec, grid: np.ndarray, workers: int) -> tuple[float, int]:
+    study = lti_grid(spec.vehicle, spec.weights, grid, grid, gamma_relaxation=spec.gamma_relaxation,
+                     workers=workers, progress=False, sensors=spec.sensors)
+    return study.elapsed_s, len(study.errors)
+
+
+def bench_warmup() -> float:
+    """Wall time of a 1-point grid on 1 fresh worker: the start, one task's overhead, a warm-up and one point."""
+    spec = load_design(REPO / "config" / "design" / "lti_comfort.yaml")
+    elapsed_s, _ = _grid_s(spec, np.array([0.5]), 1)
+    print(f"criterion grid 1 x 1 on 1 worker (the warm-up): {elapsed_s:.2f} s, {_load()} after", flush=True)
+    return elapsed_s
+
+
 def bench_grid(points: int, workers: list[int]) -> dict[int, float]:
     spec = load_design(REPO / "config" / "design" / "lti_comfort.yaml")
     grid = np.linspace(0.1, 1.0, points)
@@ -79,25 +96,27 @@ def bench_grid(points: int, workers: list[int]) -> dict[int, float]:
           f"engine, {_load()} at the start:", flush=True)
     times = {}
     for count in workers:
-        study = lti_grid(spec.vehicle, spec.weights, grid, grid, gamma_relaxation=spec.gamma_relaxation,
-                         workers=count, progress=False, sensors=spec.sensors)
-        times[count] = study.elapsed_s
+        elapsed_s, errors = _grid_s(spec, grid, count)
+        times[count] = elapsed_s
         before = f"; the private pool: {POOL_19X19_S[count]:.1f} s" if points == 19 and count in POOL_19X19_S else ""
-        print(f"  {count} worker(s): {study.elapsed_s:.2f} s, {points * points / study.elapsed_s:.1f} points/s, "
-              f"{len(study.errors)} failed{before}", flush=True)
+        print(f"  {count} worker(s): {elapsed_s:.2f} s, {points * points / elapsed_s:.1f} points/s, "
+              f"{errors} failed{before}", flush=True)
     return times
 
 
-def project(points: int, grid_s: dict[int, float], fits: dict[int, tuple[float, float]]) -> None:
+def project(points: int, grid_s: dict[int, float], one_point_s: float, fits: dict[int, tuple[float, float]]) -> None:
     count = points * points
     start_s, overhead_s = fits[min(fits)]
-    cost_s = (grid_s[1] - start_s) / count if 1 in grid_s else float("nan")
-    total = start_s + count * cost_s / CLUSTER_WORKERS + count * overhead_s
-    print(f"projection to {CLUSTER_WORKERS} workers: per point {cost_s * 1e3:.1f} ms of work, engine overhead "
-          f"{overhead_s * 1e3:.2f} ms/task, start-up {start_s:.2f} s: {points} x {points} in {total:.2f} s "
-          f"(rate bound {1 / overhead_s:.0f} tasks/s; work alone {count * cost_s / CLUSTER_WORKERS:.2f} s)")
+    # T1 = start + w + N (c + o) and T_one = start + w + c + o: c from their difference, then w.
+    cost_s = (grid_s[1] - one_point_s) / (count - 1) - overhead_s if 1 in grid_s and count > 1 else float("nan")
+    warmup_s = one_point_s - start_s - cost_s - overhead_s
+    total = start_s + warmup_s + count * cost_s / CLUSTER_WORKERS + count * overhead_s
+    print(f"projection to {CLUSTER_WORKERS} workers: per point {cost_s * 1e3:.1f} ms of work, a worker's warm-up "
+          f"{warmup_s:.2f} s, engine overhead {overhead_s * 1e3:.2f} ms/task, start-up {start_s:.2f} s: "
+          f"{points} x {points} in {total:.2f} s (rate bound {1 / overhead_s:.0f} tasks/s; work alone "
+          f"{count * cost_s / CLUSTER_WORKERS:.2f} s)")
     for n in (10_000, 100_000):
-        t = start_s + n * cost_s / CLUSTER_WORKERS + n * overhead_s
+        t = start_s + warmup_s + n * cost_s / CLUSTER_WORKERS + n * overhead_s
         print(f"  {n} such tasks: {t:.0f} s ({n / t:.0f} tasks/s)")
 
 
@@ -110,8 +129,9 @@ def main() -> None:
     opts = parser.parse_args()
     fits = bench_noop(sorted(opts.noop_tasks), opts.workers)
     if not opts.skip_grid:
+        one_point_s = bench_warmup()
         grid_s = bench_grid(opts.points, opts.workers)
-        project(opts.points, grid_s, fits)
+        project(opts.points, grid_s, one_point_s, fits)
 
 
 if __name__ == "__main__":
