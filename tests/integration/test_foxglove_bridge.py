@@ -168,7 +168,8 @@ def test_channels_schemas_and_messages(start_process, publisher) -> None:
         assert window[0] <= log_time_ns <= window[1]  # the receive time (wall clock without sim time)
         sequence = msg.header.stamp.nanosec
         sent = publisher.sent[sequence]
-        # (the bytes themselves may differ from serialize_message's in the CDR alignment padding)
+        # The same message, the same length: the bytes may differ from serialize_message's only in the CDR
+        # alignment padding (rclpy leaves the padding after the frame_id string uninitialized; checked).
         assert msg == sent and len(frame) - 13 == len(serialize_message(sent))
         assert msg.header.frame_id == f"m{sequence}" and msg.deflection_m == pytest.approx(1e-3 * sequence)
     assert proc.stop() == 0, proc.output()

@@ -100,3 +100,21 @@ def test_info_lists_a_channel_without_schema(tmp_path: Path, capsys) -> None:
 def test_sizes_as_rosbag2() -> None:
     assert [format_size(n) for n in (0, 1023, 1024, 200170, 5 * 1024**3)] == \
         ["0 B", "1023 B", "1.0 KiB", "195.5 KiB", "5.0 GiB"]
+
+
+def test_a_graph_without_simulation_time_is_logged_at_receive_times_once_the_hold_is_full() -> None:
+    from suspension_control.recording.log_time import StampLogTime
+
+    log = StampLogTime(max_held=2)
+    no_header = b"\x00\x01\x00\x00" + bytes(8)
+    times = []
+    for k in range(6):
+        receive = 10**18 + k
+        placed = log.log_time_ns(no_header, False, receive)
+        if placed is None:
+            log.hold(k)
+        else:
+            times.append((k, placed))
+    # The first two are held; from the third on, every message at its own receive time (no batches held again).
+    assert log.receive_mode and [k for k in log.take_held()] == [0, 1]
+    assert times == [(k, 10**18 + k) for k in range(2, 6)]

@@ -221,8 +221,8 @@ class RecorderNode(Node):
             if log_ns is None:  # before any simulation time: written with the first one
                 self._stamp_time.hold((topic, type_name, data, receive_ns))
                 return
-            if self._stamp_time.held:
-                self._write_held(log_ns)
+            if self._stamp_time.held:  # at the first simulation time, or each at its own receive time
+                self._write_held(None if self._stamp_time.receive_mode else log_ns)
         self._write(topic, type_name, data, log_ns)
 
     def _write_held(self, log_ns: int | None) -> None:

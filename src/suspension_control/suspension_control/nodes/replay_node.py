@@ -47,7 +47,7 @@ PARAMETERS = ParameterTable(PROGRAM, (
     ParameterSpec("topics", [""], "Topics to replay ([''] = all) (--topics)", runtime=False),
     ParameterSpec("clock_hz", 0.0, "Publish /clock at this rate [Hz]; 0 = none (--clock)", 0.0, 10000.0,
                   runtime=False),
-    ParameterSpec("clock_source", "log", "/clock time: the receive time (log, as rosbag2) or the latest header "
+    ParameterSpec("clock_source", "log", "/clock time: the recorded log time (log, as rosbag2) or the latest header "
                   "stamp (header) (--clock-source)", choices=("log", "header"), runtime=False),
     ParameterSpec("qos_depth", 1000, "Keep-last depth of the publishers", 1, 100000, runtime=False),
     ParameterSpec("wait_for_subscribers", 0, "Wait until each publisher has this many subscribers "

@@ -40,14 +40,17 @@ class StampLogTime:
     Parameters
     ----------
     max_held : int
-        Messages held before the first simulation time at most; past that, a message is
-        logged at its receive time (a graph with no simulation time at all).
+        Messages held before the first simulation time at most; past that the graph is taken
+        to have no simulation time at all, and every message from then on, the held ones
+        too, is logged at its receive time (:attr:`receive_mode`).
     """
 
     def __init__(self, max_held: int = MAX_HELD_MESSAGES) -> None:
         self.sim_time_ns: int | None = None  # the latest simulation time known
         self._held: list[Any] = []
         self._max_held = int(max_held)
+        #: No simulation time came before the hold was full: receive times from then on.
+        self.receive_mode = False
 
     def is_sim_stamp(self, stamp_ns: int | None, receive_ns: int) -> bool:
         """True for a stamp in simulation time: not negative, far from the wall clock."""
@@ -75,7 +78,8 @@ class StampLogTime:
             if self.sim_time_ns is None or stamp > self.sim_time_ns:  # type: ignore[operator]
                 self.sim_time_ns = stamp
             return stamp
-        if self.sim_time_ns is None and len(self._held) >= self._max_held:
+        if self.sim_time_ns is None and (self.receive_mode or len(self._held) >= self._max_held):
+            self.receive_mode = True
             return receive_ns
         return self.sim_time_ns
 
