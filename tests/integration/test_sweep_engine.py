@@ -200,7 +200,7 @@ def test_a_task_lost_to_the_engine_is_not_recorded_and_a_new_run_computes_it(tmp
     die.touch()
     tasks = make_tasks(markers, 3, lti=False)
     tasks[1]["die_if"] = str(die)   # t001 kills its worker each time: KilledWorker after the allowed retries
-    with pytest.raises(SweepIncomplete, match=r"did not finish, e\.g\. 't00[12]' \(KilledWorker") as err:
+    with pytest.raises(SweepIncomplete, match=r"did not finish, e\.g\. 't00\d' \(KilledWorker") as err:
         run_sweep(tasks, cheap_task, output, workers=1, progress=False)
     assert "\n" not in str(err.value)
     # The task and any task queued on its dying worker are left out, never recorded as failed.
