@@ -2,7 +2,8 @@
 
 The embedded engine with 2 workers: one Parquet row per (sample, strategy) task, the report and its
 figures written; a second run on the same folder finds every task recorded and computes none (the
-dataset's files are left as they were).
+dataset's files are left as they were). A changed sweep file on an output another version of it
+wrote is refused in one line, exit 2.
 """
 from __future__ import annotations
 
@@ -59,3 +60,25 @@ def test_the_small_monte_carlo_sweep_writes_its_rows_and_report_and_resumes(tmp_
     assert second.returncode == 0, second.stderr[-2000:]
     assert f"{count} tasks (0 computed, {count} already recorded)" in second.stdout
     assert _dataset(out / "results.parquet") == before
+
+
+def test_a_resumed_output_of_a_changed_sweep_is_refused_in_one_line(tmp_path: Path) -> None:
+    import yaml
+
+    config = tmp_path / "tiny.yaml"
+    block = {"kind": "monte_carlo", "samples": 1, "seed": 3, "strategies": [{"name": "passive"}],
+             "step": {"duration_s": 1.5, "time_s": 0.5}, "road": {"duration_s": 1.5}}
+    config.write_text(yaml.safe_dump({"sweep": block}))
+    out = tmp_path / "out"
+
+    def run() -> subprocess.CompletedProcess:
+        return subprocess.run(["ros2", "run", "suspension_control", "sweep", str(config), "--output", str(out),
+                               "--workers", "1", "--quiet"], capture_output=True, text=True, timeout=120, cwd=REPO)
+
+    first = run()
+    assert first.returncode == 0, first.stderr[-2000:]
+    config.write_text(yaml.safe_dump({"sweep": dict(block, force_bound_n=2000.0)}))
+    second = run()
+    assert second.returncode == 2
+    lines = second.stderr.strip().splitlines()
+    assert len(lines) == 1 and "written by another sweep" in lines[0], second.stderr

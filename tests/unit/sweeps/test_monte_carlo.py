@@ -216,8 +216,9 @@ def test_the_road_kpis_are_taken_after_the_roads_fade_in() -> None:
     values = dict(sweep.strategies[0].values, passive_damping_n_s_m=task["damping_n_s_m"])
     road = Iso8608Road("C", 20.0, 1, length_m=50.0)
     setup = build_controller(values)
-    run, _ = simulate_closed_loop(sweep.vehicle, setup, road, 2.0, actuator=ActuatorLimits(
-        force_bound_n=sweep.force_bound_n, bandwidth_hz=20.0, failsafe_damping_n_s_m=setup.settings.failsafe_damping_n_s_m))
+    limits = ActuatorLimits(force_bound_n=sweep.force_bound_n, bandwidth_hz=20.0,
+                            failsafe_damping_n_s_m=setup.settings.failsafe_damping_n_s_m)
+    run, _ = simulate_closed_loop(sweep.vehicle, setup, road, 2.0, actuator=limits)
     after = compute_kpis(run, step_time_s=math.nan, window_s=(road.fade_in_s, None))
     whole = compute_kpis(run, step_time_s=math.nan)
     assert row["road_rms_accel_m_s2"] == pytest.approx(after.rms_accel_m_s2, rel=1e-9)

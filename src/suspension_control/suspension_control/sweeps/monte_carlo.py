@@ -5,8 +5,8 @@ nominal car, the strategies and the distributions of the parameters (:data:`PARA
 Sample i draws each parameter from its own stream,
 ``numpy.random.default_rng(task_seed(seed, f"s{i:04d}/{name}"))`` (:func:`.engine.task_seed`), so a
 sample's car depends on the seed and its index only, whatever the order or the worker the tasks run
-in, and adding or removing a distribution leaves the other parameters' draws as they were. One task per (sample, strategy), ``task_id``
-``s0042-lpv``; :func:`evaluate_task` gives its row:
+in, and adding or removing a distribution leaves the other parameters' draws as they were. One task
+per (sample, strategy), ``task_id`` ``s0042-lpv``; :func:`evaluate_task` gives its row:
 
 - on the linear model (``suspension_core.linear_models``, through the sampled actuator's lag): the
   closed loop's largest pole real part (``max_pole_real_1_s``, ``stable``), the H-infinity norms of
@@ -466,7 +466,8 @@ def time_figures(sweep: MonteCarloSweep, entry: StrategyEntry, task: Mapping[str
         if scenario == "step":
             kpis = compute_kpis(run, step_time_s=sweep.step.time_s).as_dict()
         else:   # the road's KPIs after its fade-in (the car starts on a flat road): the stationary part
-            kpis = compute_kpis(run, step_time_s=math.nan, window_s=(road.start_time_s + road.fade_in_s, None)).as_dict()
+            after_fade_in = (road.start_time_s + road.fade_in_s, None)
+            kpis = compute_kpis(run, step_time_s=math.nan, window_s=after_fade_in).as_dict()
         for name in TIME_KPIS:
             out[f"{scenario}_{name}"] = _finite(kpis[name])
         out[f"{scenario}_failsafe_updates"] = int(failsafe)
