@@ -28,9 +28,9 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from suspension_control.recording import UnknownMessageTypeError, lookup_definition, message_class
-from suspension_control.recording.definitions import normalize_type_name
+from suspension_control.recording.definitions import topic_types
 from suspension_core.cli import UsageError, one_line
-from suspension_core.parameters import ParameterError, ParameterSpec, ParameterTable
+from suspension_core.parameters import ParameterSpec, ParameterTable
 from suspension_ros.node_runner import run_node
 from suspension_ros.parameters import declare_table
 
@@ -52,25 +52,6 @@ PARAMETERS = ParameterTable(PROGRAM, (
     ParameterSpec("qos_depth", 100, "Keep-last depth of the reliable subscriptions", 1, 100000, runtime=False),
     ParameterSpec("server_name", "suspension_control", "Server name shown by the Foxglove app", runtime=False),
 ))
-
-
-def check_topics(topics: list[str], types: list[str]) -> list[str]:
-    """The type per topic ('' = discover), after checking the two lists; :class:`ParameterError` if bad."""
-    if not topics or any(not t for t in topics):
-        raise ParameterError("topics", "give at least one topic name, none empty")
-    if len(set(topics)) != len(topics):
-        raise ParameterError("topics", f"duplicate topic in {topics}")
-    if types and len(types) != len(topics):
-        raise ParameterError("types", f"{len(types)} types for {len(topics)} topics "
-                                      "(give one per topic, '' to discover it)")
-    types = types or [""] * len(topics)
-    for type_name in types:
-        if type_name:
-            try:
-                normalize_type_name(type_name)
-            except UnknownMessageTypeError as exc:
-                raise ParameterError("types", one_line(exc)) from None
-    return types
 
 
 class FoxgloveBridge(Node):
@@ -96,7 +77,7 @@ class FoxgloveBridge(Node):
         super().__init__(node_name, **kwargs)
         p = declare_table(self, PARAMETERS)
         topics = list(p["topics"])
-        self._pending_types = dict(zip(topics, check_topics(topics, list(p["types"]))))
+        self._pending_types = dict(zip(topics, topic_types(topics, list(p["types"]))))
         self._qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                                depth=int(p["qos_depth"]), durability=DurabilityPolicy.VOLATILE)
         self._sim_time = bool(self.get_parameter("use_sim_time").value)

@@ -37,6 +37,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from suspension_control.recording import (BagSummary, BagWriteError, BagWriteFailed, BagWriter, QosProfile,
                                           UnknownMessageTypeError, lookup_definition, message_class)
+from suspension_control.recording.definitions import topic_types
 from suspension_control.recording.log_time import LOG_TIME_SOURCES, StampLogTime
 from suspension_control.recording.mcap_file import COMPRESSIONS
 from suspension_core.cli import EXIT_FAILURE, EXIT_OK, check_output_file, one_line, print_error
@@ -113,16 +114,9 @@ class RecorderNode(Node):
         # node among the others; the recorder needs nothing of it.
         super().__init__(node_name, **kwargs)
         p = declare_table(self, PARAMETERS)
-        topics, types = list(p["topics"]), list(p["types"])
-        if not topics or any(not t for t in topics):
-            raise ParameterError("topics", "give at least one topic name, none empty")
-        if len(set(topics)) != len(topics):
-            raise ParameterError("topics", f"duplicate topic in {topics}")
-        if types and len(types) != len(topics):
-            raise ParameterError("types", f"{len(types)} types for {len(topics)} topics "
-                                          "(give one per topic, '' to discover it)")
-        types = types or [""] * len(topics)
-        for type_name in types:  # fail now, not at the first message, on a bad type
+        topics = list(p["topics"])
+        types = topic_types(topics, list(p["types"]))
+        for type_name in types:  # fail now, not at the first message, on a type that is not installed
             if type_name:
                 try:
                     lookup_definition(type_name)

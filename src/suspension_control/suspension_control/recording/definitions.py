@@ -23,6 +23,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
+from suspension_core.cli import one_line
+from suspension_core.parameters import ParameterError
+
 SEPARATOR = "=" * 80
 PRIMITIVE_TYPES = frozenset({
     "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
@@ -74,6 +77,30 @@ def normalize_type_name(type_name: str) -> str:
             f"message type '{type_name}' is not of the form 'pkg/msg/Type' or 'pkg/Type'")
     package, namespace, name = match.groups()
     return f"{package}/{namespace or 'msg'}/{name}"
+
+
+def topic_types(topics: list[str], types: list[str]) -> list[str]:
+    """The type per topic of a node's ``topics`` and ``types`` parameters ('' = discover from the graph).
+
+    Checked: at least one topic, none empty, no duplicate; as many types as topics, or none
+    (every one discovered); each type a ``pkg/msg/Type`` name. :class:`ParameterError` naming
+    the parameter. (The recorder and the Foxglove bridge take their topics the same way.)
+    """
+    if not topics or any(not t for t in topics):
+        raise ParameterError("topics", "give at least one topic name, none empty")
+    if len(set(topics)) != len(topics):
+        raise ParameterError("topics", f"duplicate topic in {topics}")
+    if types and len(types) != len(topics):
+        raise ParameterError("types", f"{len(types)} types for {len(topics)} topics "
+                                      "(give one per topic, '' to discover it)")
+    types = types or [""] * len(topics)
+    for type_name in types:
+        if type_name:
+            try:
+                normalize_type_name(type_name)
+            except UnknownMessageTypeError as exc:
+                raise ParameterError("types", one_line(exc)) from None
+    return types
 
 
 def _prefixes(prefix_path: str | None) -> list[Path]:
