@@ -219,12 +219,10 @@ def _damper_map(damper: DamperMap | str | Path | None) -> DamperMap | None:
 
 
 @dataclass
-class AnalysisResult:
-    """What :func:`analyze_bags` produced."""
+class _Result:
+    """What an analysis of bags produced, whatever the car: the parts both kinds of report have."""
 
     output_dir: Path
-    runs: list[RunData] = field(default_factory=list)
-    kpis: list[RunKpis] = field(default_factory=list)
     errors: list[str] = field(default_factory=list)
     files: list[Path] = field(default_factory=list)
     window_s: Window | None = None
@@ -234,13 +232,21 @@ class AnalysisResult:
 
     @property
     def incomplete(self) -> list[RunIntegrity]:
-        """The runs whose bag does not hold the whole run (see :mod:`.integrity`)."""
+        """The streams that do not hold the whole run (see :mod:`.integrity`)."""
         return [c for c in self.integrity if not c.complete]
 
     @property
     def damper_failures(self) -> list[DamperCheck]:
-        """The semi-active runs with a force that is not dissipative or outside the damper's map."""
+        """The semi-active runs (or corners) with a force that is not dissipative or outside the damper's map."""
         return [c for c in self.damper_checks if not c.passed]
+
+
+@dataclass
+class AnalysisResult(_Result):
+    """What :func:`analyze_bags` produced."""
+
+    runs: list[RunData] = field(default_factory=list)
+    kpis: list[RunKpis] = field(default_factory=list)
 
 
 def _unique_labels(runs: Sequence[RunData | FullVehicleRun], paths: Sequence[str | Path]) -> None:
@@ -403,35 +409,18 @@ def _actuator_section(kpis: Sequence[ActuatorKpis], checks: Sequence[DamperCheck
 
 
 @dataclass
-class FullVehicleAnalysisResult:
+class FullVehicleAnalysisResult(_Result):
     """What :func:`analyze_full_vehicle_bags` produced.
 
     ``corner_kpis[corner]`` lists the KPIs of that corner of each run, in the order of
     ``runs``; ``integrity`` the checks of each run's chassis and corners (labelled
-    ``<run> chassis``, ``<run> front_left``, ...).
+    ``<run> chassis``, ``<run> front_left``, ...); ``actuator_kpis`` and ``damper_checks``
+    each corner's, labelled ``<run> <corner>``, run after run.
     """
 
-    output_dir: Path
     runs: list[FullVehicleRun] = field(default_factory=list)
     chassis_kpis: list[ChassisKpis] = field(default_factory=list)
     corner_kpis: dict[str, list[RunKpis]] = field(default_factory=dict)
-    errors: list[str] = field(default_factory=list)
-    files: list[Path] = field(default_factory=list)
-    window_s: Window | None = None
-    integrity: list[RunIntegrity] = field(default_factory=list)
-    #: Each corner's actuator KPIs and damper checks, labelled ``<run> <corner>``, run after run.
-    actuator_kpis: list[ActuatorKpis] = field(default_factory=list)
-    damper_checks: list[DamperCheck] = field(default_factory=list)
-
-    @property
-    def incomplete(self) -> list[RunIntegrity]:
-        """The chassis or corner streams that do not hold the whole run (see :mod:`.integrity`)."""
-        return [c for c in self.integrity if not c.complete]
-
-    @property
-    def damper_failures(self) -> list[DamperCheck]:
-        """The semi-active corners with a force that is not dissipative or outside the damper's map."""
-        return [c for c in self.damper_checks if not c.passed]
 
 
 def _full_vehicle_integrity(run: FullVehicleRun, expected_duration_s: float | None) -> list[RunIntegrity]:
