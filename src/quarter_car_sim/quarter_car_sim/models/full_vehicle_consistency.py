@@ -25,6 +25,7 @@ import mujoco
 import numpy as np
 
 from quarter_car_sim.models.full_vehicle_backend import FullVehicleBackend
+from quarter_car_sim.models.modal import strut_closed_transition
 from quarter_car_sim.roads import FlatRoad
 from suspension_core.cli import EXIT_OK, EXIT_USAGE, print_error
 from suspension_core.errors import ConfigError
@@ -72,21 +73,14 @@ def mujoco_modes(backend: FullVehicleBackend, eps: float = 1e-6, max_frequency_h
     m, d = backend.model, backend.data
     backend.reset()
     nv = m.nv
-    a = np.zeros((2 * nv, 2 * nv))
-    b = np.zeros((2 * nv, m.nu))
-    mujoco.mjd_transitionFD(m, d, eps, True, a, b, None, None)
-    gain = np.zeros((m.nu, 2 * nv))
     zero = [0.0] * 4
-    for qpos, dof in zip(backend.lower_arm_qpos_adr, backend.lower_arm_dof_adr):
-        for array, index, column in ((d.qpos, qpos, dof), (d.qvel, dof, nv + dof)):
-            out = []
-            for sign in (1.0, -1.0):
-                array[index] += sign * eps
-                backend.set_strut_forces(zero)
-                out.append(d.ctrl.copy())
-                array[index] -= sign * eps
-            gain[:, column] = (out[0] - out[1]) / (2 * eps)
-    poles, vectors = np.linalg.eig(a + b @ gain)
+
+    def strut_ctrl() -> np.ndarray:
+        backend.set_strut_forces(zero)
+        return d.ctrl.copy()
+
+    poles, vectors = np.linalg.eig(strut_closed_transition(
+        m, d, eps, list(zip(backend.lower_arm_qpos_adr, backend.lower_arm_dof_adr)), strut_ctrl))
     to_seven = _coordinates(backend)
     backend.reset()
     v = backend.vehicle

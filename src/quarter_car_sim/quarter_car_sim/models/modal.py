@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Iterable
+from typing import TYPE_CHECKING, Callable, Iterable, Sequence
 
 import mujoco
 import numpy as np
@@ -33,6 +33,37 @@ class Mode:
 def _mode(pole: complex) -> Mode:
     """The mode of a continuous-time pole ``s`` (|s| = 2 pi f, zeta = -Re s / |s|)."""
     return Mode(frequency_hz=float(abs(pole) / (2 * math.pi)), damping_ratio=float(-pole.real / abs(pole)))
+
+
+def strut_closed_transition(model: mujoco.MjModel, data: mujoco.MjData, eps: float,
+                            joints: Sequence[tuple[int, int]], strut_ctrl: Callable[[], np.ndarray]) -> np.ndarray:
+    """The one-step map of a MuJoCo model about its present state with the strut law closed around it.
+
+    ``mjd_transitionFD`` gives the map at fixed actuator controls; the strut law (spring and
+    damper, read from the linkage's position and rate) is the controls' own function of the
+    state, ``strut_ctrl()`` (the controls for ``data``'s present state), differentiated here by
+    central differences in the position and the velocity of each of ``joints`` ((qpos address,
+    dof address) of each corner's lower-arm pivot), the coordinates it depends on.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``A + B K`` (2 nv x 2 nv): the closed loop's one-step map.
+    """
+    nv = model.nv
+    a = np.zeros((2 * nv, 2 * nv))
+    b = np.zeros((2 * nv, model.nu))
+    mujoco.mjd_transitionFD(model, data, eps, True, a, b, None, None)
+    gain = np.zeros((model.nu, 2 * nv))
+    for qpos, dof in joints:
+        for array, index, column in ((data.qpos, qpos, dof), (data.qvel, dof, nv + dof)):
+            out = []
+            for sign in (1.0, -1.0):
+                array[index] += sign * eps
+                out.append(np.array(strut_ctrl(), dtype=float))
+                array[index] -= sign * eps
+            gain[:, column] = (out[0] - out[1]) / (2 * eps)
+    return a + b @ gain
 
 
 def _sorted(modes: Iterable[Mode]) -> list[Mode]:
@@ -62,26 +93,9 @@ def small_signal_modes(backend: "MujocoBackend", eps: float = 1e-6, max_frequenc
     """
     m, d = backend.model, backend.data
     backend.reset()
-    nv = m.nv
-    a = np.zeros((2 * nv, 2 * nv))
-    b = np.zeros((2 * nv, m.nu))
-    mujoco.mjd_transitionFD(m, d, eps, True, a, b, None, None)
-    gain = np.zeros((m.nu, 2 * nv))
-    qpos, dof = backend.lower_arm_qpos_adr, backend.lower_arm_dof_adr
-    for index, column in ((qpos, dof), (None, nv + dof)):
-        plus, minus = [], []
-        for sign, out in ((1.0, plus), (-1.0, minus)):
-            if index is not None:
-                d.qpos[index] += sign * eps
-            else:
-                d.qvel[dof] += sign * eps
-            out.append(backend.strut_force_n(0.0))
-            if index is not None:
-                d.qpos[index] -= sign * eps
-            else:
-                d.qvel[dof] -= sign * eps
-        gain[0, column] = (plus[0] - minus[0]) / (2 * eps)
-    eigenvalues = np.linalg.eigvals(a + b @ gain)
+    transition = strut_closed_transition(m, d, eps, [(backend.lower_arm_qpos_adr, backend.lower_arm_dof_adr)],
+                                         lambda: [backend.strut_force_n(0.0)])
+    eigenvalues = np.linalg.eigvals(transition)
     backend.reset()
     s = np.log(eigenvalues.astype(complex)) / backend.timestep_s
     return _sorted(_mode(x) for x in s if x.imag > 1e-6 and abs(x) / (2 * math.pi) < max_frequency_hz)
