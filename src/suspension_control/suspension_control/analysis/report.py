@@ -320,19 +320,28 @@ def analyze_bags(paths: Sequence[str | Path], output_dir: str | Path, labels: Se
         result.files += all_figures(result.runs, output, event_time_s=result.kpis[0].step_time_s)
     outputs = [("kpis.csv", kpi_table_csv(result.kpis)), ("kpis.md", kpi_table_markdown(result.kpis)),
                ("integrity.csv", integrity_table_csv(result.integrity))]
+    _write_report(result, output, outputs, _report_blocks(result), "time_series_plot" if figures else None,
+                  "Time series (interactive)")
+    return result
+
+
+def _write_report(result: _Result, output: Path, outputs: list[tuple[str, str]], blocks: list, plot: str | None,
+                  plot_title: str) -> None:
+    """Write the tables ``outputs``, actuator.csv when there are actuator records, report.md and report.html.
+
+    ``plot`` names the :mod:`.html_report` function of the interactive figure the HTML adds (None: none).
+    """
     if has_actuator_records(result.actuator_kpis):
         outputs.append(("actuator.csv", actuator_table_csv(result.actuator_kpis, result.damper_checks)))
-    blocks = _report_blocks(result)
     html_blocks = blocks
-    if figures:
-        from .html_report import time_series_plot, with_interactive
+    if plot is not None:
+        from . import html_report
 
-        html_blocks = with_interactive(blocks, time_series_plot(result.runs), "Time series (interactive)")
+        html_blocks = html_report.with_interactive(blocks, getattr(html_report, plot)(result.runs), plot_title)
     for name, text in (*outputs, ("report.md", markdown(blocks))):
         write_text_atomically(output / name, text)
         result.files.append(output / name)
     _write_html(output, html_blocks, result.files)
-    return result
 
 
 def _write_html(output: Path, blocks: Sequence[Block], files: list[Path]) -> None:
@@ -504,18 +513,8 @@ def analyze_full_vehicle_bags(paths: Sequence[str | Path], output_dir: str | Pat
     outputs = [("chassis_kpis.csv", kpi_table_csv(result.chassis_kpis)),
                ("corner_kpis.csv", kpi_table_csv([k for _, k in corner_rows], corners=[n for n, _ in corner_rows])),
                ("integrity.csv", integrity_table_csv(result.integrity))]
-    if has_actuator_records(result.actuator_kpis):
-        outputs.append(("actuator.csv", actuator_table_csv(result.actuator_kpis, result.damper_checks)))
-    blocks = _full_vehicle_report_blocks(result)
-    html_blocks = blocks
-    if figures:
-        from .html_report import chassis_plot, with_interactive
-
-        html_blocks = with_interactive(blocks, chassis_plot(result.runs), "Chassis motion (interactive)")
-    for name, text in (*outputs, ("report.md", markdown(blocks))):
-        write_text_atomically(output / name, text)
-        result.files.append(output / name)
-    _write_html(output, html_blocks, result.files)
+    _write_report(result, output, outputs, _full_vehicle_report_blocks(result), "chassis_plot" if figures else None,
+                  "Chassis motion (interactive)")
     return result
 
 
