@@ -31,6 +31,7 @@ from suspension_control.recording import UnknownMessageTypeError, lookup_definit
 from suspension_control.recording.definitions import topic_types
 from suspension_core.cli import UsageError, one_line
 from suspension_core.parameters import ParameterSpec, ParameterTable
+from suspension_ros.discovery import take_known_types
 from suspension_ros.node_runner import run_node
 from suspension_ros.parameters import declare_table
 
@@ -105,21 +106,8 @@ class FoxgloveBridge(Node):
 
     def _subscribe_known(self) -> None:
         """Subscribe to every pending topic whose type is given or now known from the graph."""
-        if not self._pending_types:
-            return
-        graph: dict[str, list[str]] = {}
-        if any(not ty for ty in self._pending_types.values()):
-            graph = dict(self.get_topic_names_and_types())
         newly_skipped = []
-        for topic, type_name in list(self._pending_types.items()):
-            if not type_name:
-                found = graph.get(topic, [])
-                if not found:
-                    continue
-                if len(found) > 1:
-                    self.get_logger().warning(f"{topic} has several types {found}; serving {found[0]}")
-                type_name = found[0]
-            del self._pending_types[topic]
+        for topic, type_name in take_known_types(self, self._pending_types, "serving"):
             try:
                 cls = message_class(type_name)
                 definition = lookup_definition(type_name)

@@ -44,6 +44,7 @@ from suspension_core.cli import EXIT_FAILURE, EXIT_OK, check_output_file, one_li
 from suspension_core.parameters import ParameterError, ParameterSpec, ParameterTable
 from suspension_msgs.msg import RecorderProgress
 from suspension_ros.executors import EXECUTOR_KINDS, make_executor
+from suspension_ros.discovery import take_known_types
 from suspension_ros.node_runner import run_node
 from suspension_ros.parameters import declare_table, guard_changes
 from suspension_ros.qos import PROGRESS_QOS
@@ -177,30 +178,16 @@ class RecorderNode(Node):
 
     # -- subscriptions ----------------------------------------------------------------
     def _subscribe_known(self) -> None:
-        if not self._pending_types:
-            return
-        graph: dict[str, list[str]] = {}
-        if any(not ty for ty in self._pending_types.values()):
-            graph = dict(self.get_topic_names_and_types())
-        for topic, type_name in list(self._pending_types.items()):
-            if not type_name:
-                found = graph.get(topic, [])
-                if not found:
-                    continue
-                if len(found) > 1:
-                    self.get_logger().warning(f"{topic} has several types {found}; recording {found[0]}")
-                type_name = found[0]
+        for topic, type_name in take_known_types(self, self._pending_types, "recording"):
             try:
                 cls = message_class(type_name)
                 self._header_first[topic] = lookup_definition(type_name).header_first
             except UnknownMessageTypeError as exc:
                 self.get_logger().error(f"not recording {topic}: {exc}")
-                del self._pending_types[topic]
                 continue
             self._raw_subscriptions[topic] = self.create_subscription(
                 cls, topic, lambda data, _t=topic, _ty=type_name: self._on_message(_t, _ty, data),
                 self._qos, raw=True)
-            del self._pending_types[topic]
 
     def _on_message(self, topic: str, type_name: str, data: bytes) -> None:
         if self.failure is not None:  # stopped writing; the spin loop ends at its next turn
